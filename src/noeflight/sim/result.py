@@ -1,0 +1,123 @@
+"""The one object a flight returns: time history, events, summary (and snapshots).
+
+Everything that is drawn or reported later is made from this object alone, and it can be
+saved to a flight folder and loaded back (``noe report DIR``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+SUMMARY_FILE = "summary.json"
+LOG_FILE = "log.parquet"
+SCENARIO_FILE = "scenario.toml"
+SNAPSHOT_FILE = "snapshots.npz"
+
+
+@dataclass(frozen=True)
+class Event:
+    t: float
+    kind: str
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        return {"t": round(self.t, 6), "kind": self.kind, "detail": self.detail}
+
+
+@dataclass
+class Snapshot:
+    """The range image and the inertial database at one moment (``--snapshots``)."""
+
+    t: float
+    range_image: np.ndarray  # pixels x pixels, np.inf = no return
+    db_heights: np.ndarray  # 350 x 350 altitudes up
+    db_seen: np.ndarray  # 350 x 350 bool
+    db_origin_ne: tuple[float, float]
+    p_W: np.ndarray  # helicopter position at the snapshot
+
+
+@dataclass
+class FlightResult:
+    scenario_name: str
+    scenario_toml: str
+    log: pa.Table
+    events: list[Event]
+    summary: dict
+    snapshots: list[Snapshot] = field(default_factory=list)
+
+    def column(self, name: str) -> np.ndarray:
+        return self.log.column(name).to_numpy()
+
+    def to_dataframe(self):
+        return self.log.to_pandas()
+
+    # -- persistence -------------------------------------------------------------------------
+    def save(self, out_dir: Path) -> Path:
+        """Write the flight folder. Each file is written to a temporary name and renamed, so a
+        crash never leaves a half-written file in place of a good one."""
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _atomic_write_text(out_dir / SCENARIO_FILE, self.scenario_toml)
+        tmp = out_dir / (LOG_FILE + ".tmp")
+        pq.write_table(self.log, tmp)
+        os.replace(tmp, out_dir / LOG_FILE)
+        if self.snapshots:
+            arrays = {}
+            for i, s in enumerate(self.snapshots):
+                arrays[f"t_{i}"] = np.array(s.t)
+                arrays[f"range_{i}"] = s.range_image
+                arrays[f"dbh_{i}"] = s.db_heights
+                arrays[f"dbs_{i}"] = s.db_seen
+                arrays[f"dbo_{i}"] = np.array(s.db_origin_ne)
+                arrays[f"p_{i}"] = np.asarray(s.p_W)
+            tmpz = out_dir / (SNAPSHOT_FILE + ".tmp.npz")
+            np.savez_compressed(tmpz, n=np.array(len(self.snapshots)), **arrays)
+            os.replace(tmpz, out_dir / SNAPSHOT_FILE)
+        _atomic_write_text(out_dir / SUMMARY_FILE, json.dumps(self.summary, indent=2) + "\n")
+        return out_dir
+
+    @classmethod
+    def load(cls, out_dir: Path) -> FlightResult:
+        out_dir = Path(out_dir)
+        summary = json.loads((out_dir / SUMMARY_FILE).read_text())
+        log = pq.read_table(out_dir / LOG_FILE)
+        scenario_toml = (out_dir / SCENARIO_FILE).read_text()
+        events = [Event(e["t"], e["kind"], e.get("detail", "")) for e in summary["events"]]
+        snapshots = []
+        snap_path = out_dir / SNAPSHOT_FILE
+        if snap_path.exists():
+            with np.load(snap_path) as z:
+                for i in range(int(z["n"])):
+                    snapshots.append(
+                        Snapshot(
+                            t=float(z[f"t_{i}"]),
+                            range_image=z[f"range_{i}"],
+                            db_heights=z[f"dbh_{i}"],
+                            db_seen=z[f"dbs_{i}"],
+                            db_origin_ne=tuple(z[f"dbo_{i}"].tolist()),
+                            p_W=z[f"p_{i}"],
+                        )
+                    )
+        return cls(
+            scenario_name=summary["scenario"],
+            scenario_toml=scenario_toml,
+            log=log,
+            events=events,
+            summary=summary,
+            snapshots=snapshots,
+        )
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
