@@ -7,6 +7,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The guidance laws a scenario may name in [guidance] law: the paper's (Sec. II.A) and the
+# baselines to compare it with. The scenario schema validates `law` against this tuple.
+KNOWN_LAWS = ("paper", "contour-only", "vfh")
+
 
 @dataclass(frozen=True)
 class GuidanceParams:
