@@ -1,6 +1,7 @@
-"""Range-sensor parameters (Sec. III.B). The one place where their defaults live.
+"""Range-sensor and inertial-database parameters (Sec. III.B, III.C).
 
-The scenario file's ``[sensor]`` table is validated against these fields (same names).
+The one place where their defaults live. The scenario file's ``[sensor]`` table is validated
+against ``SensorParams`` (same names).
 """
 
 from __future__ import annotations
@@ -19,4 +20,23 @@ class SensorParams:
     mount_forward_m: float = 4.5
     mount_right_m: float = 0.0
     mount_down_m: float = 0.3
-    look_down_deg: float = 10.0  # boresight tilt below the body x axis (see rangefinder)
+    # Boresight tilt below the body x axis. 10 deg for NOE flight (docs/sensing.md): with the
+    # 60 deg vertical field of view the image spans 20 deg above to 40 deg below the body
+    # x axis; at 10 ft clearance (sensor ~3-4 m above the ground) the ground is seen from
+    # ~4 m ahead of the nose, and 20 deg above the horizon still holds a 15 m tree whole from
+    # ~35 m on (4.5 s ahead at 15 kt). See rangefinder.py for the geometry.
+    look_down_deg: float = 10.0
+
+
+@dataclass(frozen=True)
+class DatabaseParams:
+    """The inertial database's geometry (Sec. III.C: 700 x 700 m, 7 x 7 subgrids, 2 m cells)."""
+
+    subgrids: int = 7  # subgrids per side (paper: 7 x 7), odd so that one is the centre
+    subgrid_m: float = 100.0  # side of a subgrid (paper: 100 m); also the shift step
+    cell_m: float = 2.0  # cell side (paper: 2 x 2 m)
+    # How the first sensor value of a cell meets the prior it was initialised with.
+    # True: the first return replaces the prior, then the paper's max rule holds between sensor
+    # values. False: the literal max rule against the prior too (a prior that overestimates a
+    # valley is then never corrected). See database.py, "Fusion".
+    sensor_replaces_prior: bool = True

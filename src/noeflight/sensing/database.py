@@ -1,0 +1,279 @@
+"""The inertial database (Sec. III.C): altitude as a function of (north, east), scrolling.
+
+Format (Sec. III.C)
+-------------------
+- A 700 x 700 m grid, partitioned into 7 x 7 subgrids of 100 x 100 m, of 2 x 2 m cells
+  (350 x 350). One altitude (height up, metres above the datum) per cell.
+- ``heights[i, j]``: ``i`` is the north index, ``j`` the east index. ``origin_ne`` is the
+  (north, east) of the grid's south-west corner; cell ``(i, j)`` covers
+  ``[n0 + 2 i, n0 + 2 i + 2) x [e0 + 2 j, e0 + 2 j + 2)``.
+- ``heights`` is float32: the cell is 2 m wide and the sensor's points are float32, so float64
+  would carry no information (float32 resolves 0.06 mm at 1000 m) while doubling the memory
+  traffic of the fusion and of the guidance's scans.
+- ``seen[i, j]``: True once a sensor return has landed in the cell.
+
+Scrolling (Sec. III.C: "the helicopter will always be in the center subgrid")
+----------------------------------------------------------------------------
+The subgrids sit on a fixed 100 m lattice of W (``origin_ne`` is always a multiple of 100 m),
+so the database is a window onto one global tiling. When the helicopter leaves the centre
+subgrid (cells 150..199 on each axis) the window moves by whole subgrids in that direction
+(diagonals too; several at once after a jump). The overlapping part keeps its values
+bit-exactly (an array-slice copy, in place: the arrays returned by ``heights`` and ``seen``
+stay the same objects); the new strips are filled from the interpolated prior (the paper's
+"interpolated DMA data") at the cell centres and are unseen.
+
+Fusion (Sec. III.C: "the new sensor data will replace the old value only if the new value
+represents a higher altitude")
+-------------------------------------------------------------------------------------------
+Points are binned to cells; per cell the maximum height is kept. Interpretation, named: the
+max rule is applied between *sensor* values. The first return that lands in an unseen cell
+replaces the prior's value (up or down), because the prior is a coarse estimate that the paper
+says is "subsequently modified by sensor data"; with the literal rule a prior that
+overestimates a valley would never be corrected. ``DatabaseParams.sensor_replaces_prior =
+False`` gives the literal rule. Either way a seen cell never goes down: a noise spike or a
+bird stays until the cell scrolls out (the format's limit, docs/sensing.md).
+
+The scatter is a numba loop: DESIGN.md measured 83 us for 16k points against 313-782 us for
+``np.maximum.at``; ``benchmarks/bench_sensor.py`` measures ours.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from noeflight.sensing.params import DatabaseParams
+
+PriorHeight = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class DatabaseShift:
+    """One scroll of the database, for the closed loop's ``database_shift`` event.
+
+    ``north_subgrids`` / ``east_subgrids``: how many subgrids the window moved (+ = north /
+    east, e.g. (1, -1) is a shift to the north-west). ``origin_ne``: the new south-west
+    corner; ``old_origin_ne``: the previous one.
+    """
+
+    north_subgrids: int
+    east_subgrids: int
+    origin_ne: tuple[float, float]
+    old_origin_ne: tuple[float, float]
+
+    def detail(self) -> dict:
+        """A JSON-ready description for the event log."""
+        return {
+            "north_subgrids": self.north_subgrids,
+            "east_subgrids": self.east_subgrids,
+            "origin_ne": list(self.origin_ne),
+            "old_origin_ne": list(self.old_origin_ne),
+        }
+
+
+@njit(cache=True)
+def _fuse_points(points, n0, e0, inv_cell, heights, seen, stamp, tag, replace_prior):
+    """Per-cell max of the points' heights (up = -down). Returns the number of cells changed.
+
+    ``stamp``/``tag`` count each changed cell once per call without clearing an array.
+    """
+    ni, nj = heights.shape
+    changed = 0
+    for k in range(points.shape[0]):
+        fi = (points[k, 0] - n0) * inv_cell
+        fj = (points[k, 1] - e0) * inv_cell
+        if not (fi >= 0.0 and fj >= 0.0):  # also rejects NaN
+            continue
+        i = int(fi)
+        j = int(fj)
+        if i >= ni or j >= nj:
+            continue
+        h = np.float32(-points[k, 2])
+        if not seen[i, j]:
+            seen[i, j] = True
+            if replace_prior:
+                if h != heights[i, j]:
+                    heights[i, j] = h
+                    if stamp[i, j] != tag:
+                        stamp[i, j] = tag
+                        changed += 1
+                continue
+        if h > heights[i, j]:  # Sec. III.C: replace only where higher
+            heights[i, j] = h
+            if stamp[i, j] != tag:
+                stamp[i, j] = tag
+                changed += 1
+    return changed
+
+
+class InertialDatabase:
+    """The scrolling 2.5D database of Sec. III.C (see the module docstring for the format).
+
+    ``prior_height(n, e)`` is the coarse a-priori map (heights up, vectorised; e.g.
+    ``World.prior.height``). ``center_ne`` places the first window (its centre subgrid holds
+    the point).
+    """
+
+    def __init__(
+        self,
+        prior_height: PriorHeight,
+        center_ne,
+        params: DatabaseParams | None = None,
+    ) -> None:
+        self.params = params if params is not None else DatabaseParams()
+        p = self.params
+        self._prior = prior_height
+        self._sub_cells = int(round(p.subgrid_m / p.cell_m))  # 50 cells per subgrid
+        if not math.isclose(self._sub_cells * p.cell_m, p.subgrid_m):
+            raise ValueError("subgrid_m must be a whole number of cells")
+        if p.subgrids % 2 != 1:
+            raise ValueError("subgrids must be odd so that one subgrid is the centre")
+        self._half_sub = p.subgrids // 2  # 3: the centre subgrid's index
+        self.n_cells = p.subgrids * self._sub_cells  # 350
+        self.cell_m = float(p.cell_m)
+        self.size_m = p.subgrids * p.subgrid_m
+        self._heights = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
+        self._seen = np.zeros((self.n_cells, self.n_cells), dtype=np.bool_)
+        self._stamp = np.zeros((self.n_cells, self.n_cells), dtype=np.int64)
+        self._tag = 0
+        self._sub_ne = (0, 0)  # lattice index of the south-west subgrid
+        self.reset(center_ne)
+
+    # ----------------------------------------------------------------------------- state
+    @property
+    def heights(self) -> np.ndarray:
+        """(350, 350) float32, heights up; [i, j] = (north, east). Read-only by convention."""
+        return self._heights
+
+    @property
+    def seen(self) -> np.ndarray:
+        """(350, 350) bool: a sensor return has landed in the cell."""
+        return self._seen
+
+    @property
+    def origin_ne(self) -> tuple[float, float]:
+        """(north, east) of the south-west corner of cell (0, 0), metres."""
+        s = self.params.subgrid_m
+        return (self._sub_ne[0] * s, self._sub_ne[1] * s)
+
+    def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
+        """(north centres of rows i, east centres of columns j), each (350,) float64."""
+        n0, e0 = self.origin_ne
+        k = (np.arange(self.n_cells) + 0.5) * self.cell_m
+        return n0 + k, e0 + k
+
+    def cell_index(self, n, e) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(i, j, inside) of the cells containing the points (vectorised)."""
+        n0, e0 = self.origin_ne
+        i = np.floor((np.asarray(n, dtype=float) - n0) / self.cell_m).astype(np.int64)
+        j = np.floor((np.asarray(e, dtype=float) - e0) / self.cell_m).astype(np.int64)
+        inside = (i >= 0) & (i < self.n_cells) & (j >= 0) & (j < self.n_cells)
+        return i, j, inside
+
+    def height_at(self, n, e) -> np.ndarray:
+        """Stored height of the cell containing each point; the prior outside the grid."""
+        n_a, e_a = np.broadcast_arrays(np.asarray(n, dtype=float), np.asarray(e, dtype=float))
+        i, j, inside = self.cell_index(n_a, e_a)
+        out = np.empty(n_a.shape, dtype=float)
+        out[inside] = self._heights[i[inside], j[inside]]
+        if not inside.all():
+            out_side = ~inside
+            out[out_side] = self._prior(n_a[out_side], e_a[out_side])
+        return out
+
+    # ---------------------------------------------------------------------------- update
+    def reset(self, center_ne) -> None:
+        """Place the window with ``center_ne`` in its centre subgrid; all cells from the prior."""
+        self._sub_ne = self._window_for(center_ne)
+        self._fill_prior(0, self.n_cells, 0, self.n_cells)
+        self._seen[:] = False
+
+    def recenter(self, p_ne) -> list[DatabaseShift]:
+        """Scroll so that ``p_ne`` is in the centre subgrid. Returns the shift made, if any.
+
+        At most one shift per call (a jump of several subgrids, or a diagonal, is one shift
+        with those components); the list is empty when the point is already in the centre.
+        """
+        new_sub = self._window_for(p_ne)
+        dn = new_sub[0] - self._sub_ne[0]
+        de = new_sub[1] - self._sub_ne[1]
+        if dn == 0 and de == 0:
+            return []
+        old_origin = self.origin_ne
+        self._shift(dn, de)
+        return [DatabaseShift(dn, de, self.origin_ne, old_origin)]
+
+    def fuse(self, points_W: np.ndarray) -> int:
+        """Bin W points (M, 3) into cells, keep the per-cell max height. Returns cells changed.
+
+        Points outside the grid are ignored. Heights are up: ``h = -points_W[:, 2]``.
+        """
+        pts = np.ascontiguousarray(points_W)
+        if pts.shape[0] == 0:
+            return 0
+        self._tag += 1
+        n0, e0 = self.origin_ne
+        return int(
+            _fuse_points(
+                pts,
+                float(n0),
+                float(e0),
+                1.0 / self.cell_m,
+                self._heights,
+                self._seen,
+                self._stamp,
+                self._tag,
+                self.params.sensor_replaces_prior,
+            )
+        )
+
+    # --------------------------------------------------------------------------- helpers
+    def _window_for(self, p_ne) -> tuple[int, int]:
+        """Lattice index of the south-west subgrid of the window centred on ``p_ne``'s subgrid."""
+        s = self.params.subgrid_m
+        sn = math.floor(float(p_ne[0]) / s)
+        se = math.floor(float(p_ne[1]) / s)
+        return (sn - self._half_sub, se - self._half_sub)
+
+    def _fill_prior(self, i0: int, i1: int, j0: int, j1: int) -> None:
+        """Cells [i0, i1) x [j0, j1) from the prior at their centres; unseen."""
+        if i1 <= i0 or j1 <= j0:
+            return
+        n_c, e_c = self.cell_centers()
+        nn, ee = np.meshgrid(n_c[i0:i1], e_c[j0:j1], indexing="ij")
+        h = np.asarray(self._prior(nn, ee), dtype=float).reshape(nn.shape)
+        self._heights[i0:i1, j0:j1] = h.astype(np.float32)
+        self._seen[i0:i1, j0:j1] = False
+
+    def _shift(self, dn: int, de: int) -> None:
+        """Move the window by (dn, de) subgrids: keep the overlap bit-exactly, fill the rest."""
+        N = self.n_cells
+        ci = dn * self._sub_cells  # rows the window moves north
+        cj = de * self._sub_cells
+        self._sub_ne = (self._sub_ne[0] + dn, self._sub_ne[1] + de)
+        if abs(ci) >= N or abs(cj) >= N:  # no overlap left
+            self._fill_prior(0, N, 0, N)
+            return
+        # Old cell (i, j) becomes new cell (i - ci, j - cj).
+        src_i = slice(max(ci, 0), N + min(ci, 0))
+        dst_i = slice(max(-ci, 0), N + min(-ci, 0))
+        src_j = slice(max(cj, 0), N + min(cj, 0))
+        dst_j = slice(max(-cj, 0), N + min(-cj, 0))
+        # Copy the overlap first (overlapping source and destination in the same array).
+        keep_h = self._heights[src_i, src_j].copy()
+        keep_s = self._seen[src_i, src_j].copy()
+        self._heights[dst_i, dst_j] = keep_h
+        self._seen[dst_i, dst_j] = keep_s
+        # New strips: full-width rows, then the remaining columns of the kept rows.
+        if ci > 0:
+            self._fill_prior(N - ci, N, 0, N)
+        elif ci < 0:
+            self._fill_prior(0, -ci, 0, N)
+        if cj > 0:
+            self._fill_prior(dst_i.start, dst_i.stop, N - cj, N)
+        elif cj < 0:
+            self._fill_prior(dst_i.start, dst_i.stop, 0, -cj)

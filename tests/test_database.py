@@ -1,0 +1,284 @@
+"""The inertial database (Sec. III.C): format, scrolling, the max rule, the seen mask."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from noeflight.sensing.database import DatabaseShift, InertialDatabase
+from noeflight.sensing.params import DatabaseParams
+
+CELL = 2.0
+N = 350
+
+
+class BilinearPrior:
+    """A coarse random map at 30 m posting, bilinearly interpolated (like the DMA prior).
+
+    Only + and * on each element, so its value at a point does not depend on the shape of
+    the array it is evaluated in (bit-exact comparisons are fair).
+    """
+
+    def __init__(self, seed: int = 3, posting: float = 30.0, half_extent: float = 3000.0):
+        rng = np.random.default_rng(seed)
+        self.posting = posting
+        self.x0 = -half_extent
+        k = int(2 * half_extent / posting) + 2
+        self.z = rng.uniform(0.0, 20.0, size=(k, k))
+        self.calls = 0
+
+    def __call__(self, n, e):
+        self.calls += 1
+        n = np.asarray(n, dtype=float)
+        e = np.asarray(e, dtype=float)
+        u = (n - self.x0) / self.posting
+        v = (e - self.x0) / self.posting
+        i = np.floor(u).astype(int)
+        j = np.floor(v).astype(int)
+        fu = u - i
+        fv = v - j
+        z = self.z
+        return (
+            z[i, j] * (1 - fu) * (1 - fv)
+            + z[i + 1, j] * fu * (1 - fv)
+            + z[i, j + 1] * (1 - fu) * fv
+            + z[i + 1, j + 1] * fu * fv
+        )
+
+
+def prior_grid(prior, origin_ne):
+    """The prior at the centres of the 350 x 350 cells, computed independently (2 i + 1)."""
+    i = np.arange(N)
+    n_c = origin_ne[0] + CELL * i + 1.0
+    e_c = origin_ne[1] + CELL * i + 1.0
+    return prior(n_c[:, None] + 0 * e_c[None, :], 0 * n_c[:, None] + e_c[None, :]).astype(
+        np.float32
+    )
+
+
+def test_reset_format_and_centre_subgrid():
+    prior = BilinearPrior()
+    db = InertialDatabase(prior, (123.0, -47.0))
+    assert db.heights.shape == (N, N) and db.heights.dtype == np.float32
+    assert db.seen.shape == (N, N) and not db.seen.any()
+    assert db.cell_m == 2.0
+    # The window is on the 100 m lattice with the point in the centre subgrid (cells 150..199).
+    assert db.origin_ne == (100.0 - 300.0, -100.0 - 300.0)
+    i, j, inside = db.cell_index(123.0, -47.0)
+    assert inside and 150 <= i <= 199 and 150 <= j <= 199
+    # Cell (i, j) covers [n0 + 2i, n0 + 2i + 2): (123 - -200) / 2 = 161.5 -> 161
+    assert (int(i), int(j)) == (161, 176)
+    np.testing.assert_array_equal(db.heights, prior_grid(prior, db.origin_ne))
+    n_c, e_c = db.cell_centers()
+    assert n_c[0] == -199.0 and e_c[-1] == -400.0 + 699.0
+
+
+@pytest.mark.parametrize(
+    "dn, de", [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+)
+def test_shift_in_eight_directions_keeps_overlap_bit_exact(dn, de):
+    prior = BilinearPrior()
+    rng = np.random.default_rng(11)
+    db = InertialDatabase(prior, (50.0, 50.0))
+    o0 = db.origin_ne
+    assert o0 == (-300.0, -300.0)
+    h_ref = db.heights
+    db.heights[:] = rng.uniform(-50, 50, size=(N, N)).astype(np.float32)
+    db.seen[:] = rng.random((N, N)) < 0.5
+    old_h = db.heights.copy()
+    old_s = db.seen.copy()
+    # Leave the centre subgrid [0, 100) x [0, 100) by a few metres in the direction.
+    p = (50.0 + dn * 55.0, 50.0 + de * 55.0)
+    shifts = db.recenter(p)
+    assert shifts == [DatabaseShift(dn, de, (o0[0] + 100 * dn, o0[1] + 100 * de), o0)]
+    assert db.heights is h_ref  # in place: readers keep their reference
+    o1 = db.origin_ne
+    # Global cell indices of the new window, and where they were in the old one.
+    gi = np.arange(N) + int(o1[0] / CELL)
+    gj = np.arange(N) + int(o1[1] / CELL)
+    oi = gi - int(o0[0] / CELL)
+    oj = gj - int(o0[1] / CELL)
+    in_i = (oi >= 0) & (oi < N)
+    in_j = (oj >= 0) & (oj < N)
+    overlap = in_i[:, None] & in_j[None, :]
+    assert overlap.sum() == (N - 50 * abs(dn)) * (N - 50 * abs(de))  # 600 m kept per axis
+    old_at_new_h = old_h[np.clip(oi, 0, N - 1)[:, None], np.clip(oj, 0, N - 1)[None, :]]
+    old_at_new_s = old_s[np.clip(oi, 0, N - 1)[:, None], np.clip(oj, 0, N - 1)[None, :]]
+    np.testing.assert_array_equal(db.heights[overlap], old_at_new_h[overlap])
+    np.testing.assert_array_equal(db.seen[overlap], old_at_new_s[overlap])
+    # The new strips: the interpolated prior at the cell centres, unseen.
+    fresh = prior_grid(prior, o1)
+    np.testing.assert_array_equal(db.heights[~overlap], fresh[~overlap])
+    assert not db.seen[~overlap].any()
+    # The helicopter is back in the centre subgrid.
+    i, j, inside = db.cell_index(*p)
+    assert 150 <= i <= 199 and 150 <= j <= 199
+    assert db.recenter(p) == []
+
+
+def test_long_random_sequence_of_shifts_against_a_global_reference():
+    """A random walk with jumps (1-8 subgrids, diagonals); a global model of what each cell
+    must hold: values written while in the window, the prior once it scrolled out."""
+    prior = BilinearPrior()
+    rng = np.random.default_rng(5)
+    G0 = -1800.0  # the reference covers [-1800, 1800) m on each axis
+    G = int(3600 / CELL)
+
+    def window_slices(origin):
+        a = int((origin[0] - G0) / CELL)
+        b = int((origin[1] - G0) / CELL)
+        return slice(a, a + N), slice(b, b + N)
+
+    # Reference: prior everywhere, computed the independent way (one big grid).
+    gc = G0 + CELL * np.arange(G) + 1.0
+    ref_prior = prior(gc[:, None] + 0 * gc[None, :], 0 * gc[:, None] + gc[None, :]).astype(
+        np.float32
+    )
+    ref_h = ref_prior.copy()
+    ref_s = np.zeros((G, G), dtype=bool)
+    p = np.array([10.0, -20.0])
+    db = InertialDatabase(prior, p)
+    n_shifts = 0
+    moved = set()
+    for _ in range(150):
+        si, sj = window_slices(db.origin_ne)
+        np.testing.assert_array_equal(db.heights, ref_h[si, sj])
+        np.testing.assert_array_equal(db.seen, ref_s[si, sj])
+        # Write random values into random cells (as a sensor would), in both.
+        mask = rng.random((N, N)) < 0.05
+        vals = rng.uniform(-30, 60, size=int(mask.sum())).astype(np.float32)
+        db.heights[mask] = vals
+        db.seen[mask] = True
+        ref_h[si, sj][mask] = vals
+        ref_s[si, sj][mask] = True
+        # Move: mostly small steps, sometimes a jump of several subgrids.
+        step = rng.normal(0, 40, 2) if rng.random() < 0.8 else rng.uniform(-800, 800, 2)
+        p = np.clip(p + step, -1000, 1000)
+        old = db.origin_ne
+        shifts = db.recenter(p)
+        if shifts:
+            (s,) = shifts
+            n_shifts += 1
+            moved.add((int(np.sign(s.north_subgrids)), int(np.sign(s.east_subgrids))))
+            assert s.old_origin_ne == old and s.origin_ne == db.origin_ne
+            assert s.origin_ne[0] - old[0] == 100 * s.north_subgrids
+            assert s.origin_ne[1] - old[1] == 100 * s.east_subgrids
+        # What scrolled out is forgotten: the reference reverts to the prior there.
+        si, sj = window_slices(db.origin_ne)
+        keep_h = ref_h[si, sj].copy()
+        keep_s = ref_s[si, sj].copy()
+        ref_h[:] = ref_prior
+        ref_s[:] = False
+        ref_h[si, sj] = keep_h
+        ref_s[si, sj] = keep_s
+        i, j, inside = db.cell_index(p[0], p[1])
+        assert 150 <= i <= 199 and 150 <= j <= 199
+    si, sj = window_slices(db.origin_ne)
+    np.testing.assert_array_equal(db.heights, ref_h[si, sj])
+    np.testing.assert_array_equal(db.seen, ref_s[si, sj])
+    assert n_shifts > 40
+    assert len(moved) == 8  # every direction, diagonals included, occurred
+
+
+def test_jump_beyond_the_window_refills_everything():
+    prior = BilinearPrior()
+    db = InertialDatabase(prior, (0.0, 0.0))
+    db.heights[:] = 99.0
+    db.seen[:] = True
+    (s,) = db.recenter((950.0, -20.0))  # 9 subgrids north, 1 west
+    assert (s.north_subgrids, s.east_subgrids) == (9, -1)
+    np.testing.assert_array_equal(db.heights, prior_grid(prior, db.origin_ne))
+    assert not db.seen.any()
+
+
+def cell_point(db, i, j, h, fi=0.5, fj=0.5):
+    n0, e0 = db.origin_ne
+    return [n0 + CELL * (i + fi), e0 + CELL * (j + fj), -h]
+
+
+def test_max_rule_and_seen_mask():
+    prior = BilinearPrior()
+    db = InertialDatabase(prior, (0.0, 0.0))
+    p0 = float(db.heights[10, 20])
+    # First return in an unseen cell replaces the prior, even lower (the named interpretation).
+    assert db.fuse(np.array([cell_point(db, 10, 20, p0 - 5.0)])) == 1
+    assert db.heights[10, 20] == np.float32(p0 - 5.0) and db.seen[10, 20]
+    assert db.seen.sum() == 1
+    # Then only higher values replace (Sec. III.C).
+    assert db.fuse(np.array([cell_point(db, 10, 20, p0 - 7.0)])) == 0
+    assert db.heights[10, 20] == np.float32(p0 - 5.0)
+    assert db.fuse(np.array([cell_point(db, 10, 20, p0 + 1.0)])) == 1
+    assert db.heights[10, 20] == np.float32(p0 + 1.0)
+    # Several points in one cell in one call: the max, counted once; corners of the cell
+    # [n0 + 2i, n0 + 2i + 2) bin into it, the far edge into the next.
+    pts = np.array(
+        [
+            cell_point(db, 30, 40, 3.0, 0.0, 0.0),
+            cell_point(db, 30, 40, 9.0, 0.999, 0.999),
+            cell_point(db, 30, 40, 4.0, 0.5, 0.1),
+            cell_point(db, 30, 40, 1.0, 1.0, 0.5),  # = cell (31, 40)
+        ]
+    )
+    assert db.fuse(pts) == 2
+    assert db.heights[30, 40] == 9.0 and db.heights[31, 40] == 1.0
+    # Outside the grid, or NaN: ignored.
+    n0, e0 = db.origin_ne
+    out = np.array(
+        [[n0 - 0.01, e0 + 5, -50.0], [n0 + 5, e0 + 700.0, -50.0], [np.nan, e0 + 5, -50.0]]
+    )
+    before = db.heights.copy()
+    assert db.fuse(out) == 0
+    np.testing.assert_array_equal(db.heights, before)
+    assert db.seen.sum() == 3
+    assert db.fuse(np.empty((0, 3))) == 0
+
+
+def test_literal_max_rule_against_prior():
+    prior = BilinearPrior()
+    db = InertialDatabase(prior, (0.0, 0.0), DatabaseParams(sensor_replaces_prior=False))
+    p0 = float(db.heights[10, 20])
+    assert db.fuse(np.array([cell_point(db, 10, 20, p0 - 5.0)])) == 0
+    assert db.heights[10, 20] == np.float32(p0) and db.seen[10, 20]
+    assert db.fuse(np.array([cell_point(db, 10, 20, p0 + 5.0)])) == 1
+
+
+def test_fusion_matches_an_independent_scatter():
+    prior = BilinearPrior()
+    db = InertialDatabase(prior, (0.0, 0.0))
+    rng = np.random.default_rng(2)
+    n0, e0 = db.origin_ne
+    M = 20000
+    pts = np.column_stack(
+        [
+            rng.uniform(n0 - 50, n0 + 750, M),
+            rng.uniform(e0 - 50, e0 + 750, M),
+            -rng.uniform(-10, 40, M),
+        ]
+    ).astype(np.float32)
+    h_before = db.heights.copy()
+    changed = db.fuse(pts)
+    # Independent: np.maximum.at over the points inside.
+    i = np.floor((pts[:, 0].astype(float) - n0) / CELL).astype(int)
+    j = np.floor((pts[:, 1].astype(float) - e0) / CELL).astype(int)
+    ok = (i >= 0) & (i < N) & (j >= 0) & (j < N)
+    best = np.full((N, N), -np.inf, dtype=np.float32)
+    np.maximum.at(best, (i[ok], j[ok]), -pts[ok, 2])
+    hit = np.isfinite(best)
+    expect = np.where(hit, best, h_before)
+    np.testing.assert_array_equal(db.heights, expect)
+    np.testing.assert_array_equal(db.seen, hit)
+    assert changed == int((expect != h_before).sum())
+
+
+def test_height_at_inside_and_outside():
+    prior = BilinearPrior()
+    db = InertialDatabase(prior, (0.0, 0.0))
+    db.heights[151, 152] = 42.0
+    n0, e0 = db.origin_ne
+    n = np.array([[n0 + 302.0, n0 + 303.9], [n0 - 1.0, n0 + 800.0]])
+    e = np.array([[e0 + 304.0, e0 + 305.99], [e0 + 10.0, e0 + 10.0]])
+    h = db.height_at(n, e)
+    assert h.shape == (2, 2)
+    assert h[0, 0] == 42.0 and h[0, 1] == 42.0
+    np.testing.assert_array_equal(h[1], prior(n[1], e[1]))
+    assert float(db.height_at(n0 + 1.0, e0 + 1.0)) == float(db.heights[0, 0])
