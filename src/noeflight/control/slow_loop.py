@@ -1,0 +1,133 @@
+"""Slow-time-scale controller (Sec. II.B): Eqs. (1)-(4), then the envelope (Eqs. 6-16).
+
+Inputs: the guidance's ``PathCommand`` (Delta r_H, V_d, gamma_d, r_zd) and the positional
+state ``p_W``, ``v_W`` (north-east-down). Output: the desired acceleration ``a_d`` and the
+commanded acceleration ``a_c`` (Eq. 5) after the envelope, both specific forces in W with
+gravity removed (hover is ``a_z = -g``).
+
+Degenerate input: when the path end coincides with the helicopter (``||Delta r_H|| = 0``)
+the direction of Eq. (1) is undefined; ``v_Hd := 0`` (hold still), which the envelope
+handles as its hover case.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from noeflight.control.command import PathCommand
+from noeflight.control.envelope import EnvelopeCase, envelope_core
+from noeflight.control.params import AutopilotParams
+from noeflight.units import G0
+
+# ||Delta r_H|| (m) below which Eq. (1) has no direction: a millimetre is far below any
+# position resolution that matters to the path.
+DELTA_R_ZERO_M = 1e-3
+
+
+@dataclass(frozen=True)
+class SlowLoopOutput:
+    v_Hd_W: np.ndarray  # desired horizontal velocity [n, e], m/s (Eq. 1)
+    v_zd_mps: float  # desired vertical velocity, down (Eq. 2)
+    a_d_W: np.ndarray  # desired acceleration [a_Hd, a_zd] (Eqs. 3-4), m/s^2
+    a_c_W: np.ndarray  # commanded acceleration after the envelope (Eq. 5), m/s^2
+    k: float  # speed scale of Eq. (9)
+    case: EnvelopeCase
+    v_H_max_mps: float  # Eq. (13)
+
+
+@njit(cache=True)
+def slow_loop_core(
+    end_n: float,
+    end_e: float,
+    V_d: float,
+    gamma_d: float,
+    r_zd: float,
+    p_n: float,
+    p_e: float,
+    p_z: float,
+    v_n: float,
+    v_e: float,
+    v_z: float,
+    tau_v: float,
+    k_r: float,
+    k_v: float,
+    g: float,
+    a_min: float,
+    a_max: float,
+    phi_max: float,
+):
+    """Eqs. (1)-(4) and the envelope on floats.
+
+    Returns (v_Hd_n, v_Hd_e, v_zd, a_Hd_n, a_Hd_e, a_zd, a_Hc_n, a_Hc_e, a_zc, k, case, V_Hmax).
+    """
+    dr_n = end_n - p_n
+    dr_e = end_e - p_e
+    dr = math.hypot(dr_n, dr_e)
+    if dr > DELTA_R_ZERO_M:
+        v_Hd_n = V_d * dr_n / dr  # Eq. (1)
+        v_Hd_e = V_d * dr_e / dr
+    else:
+        v_Hd_n = 0.0  # degenerate (module doc)
+        v_Hd_e = 0.0
+    v_zd = -V_d * math.tan(gamma_d)  # Eq. (2)
+    a_Hd_n = (v_Hd_n - v_n) / tau_v  # Eq. (3)
+    a_Hd_e = (v_Hd_e - v_e) / tau_v
+    a_zd = k_r * (r_zd - p_z) + k_v * (v_zd - v_z) - g  # Eq. (4)
+    a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max = envelope_core(
+        a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max
+    )
+    return (
+        v_Hd_n,
+        v_Hd_e,
+        v_zd,
+        a_Hd_n,
+        a_Hd_e,
+        a_zd,
+        a_Hc_n,
+        a_Hc_e,
+        a_zc,
+        k,
+        case,
+        v_H_max,
+    )
+
+
+def slow_loop(
+    cmd: PathCommand, p_W: np.ndarray, v_W: np.ndarray, params: AutopilotParams, g: float = G0
+) -> SlowLoopOutput:
+    """One slow-loop step: Eqs. (1)-(4), then Steps 1-4 of the envelope."""
+    if not (-0.5 * math.pi < cmd.gamma_rad < 0.5 * math.pi):
+        raise ValueError("gamma_d must be in (-90 deg, 90 deg) (Eq. 2)")
+    out = slow_loop_core(
+        float(cmd.end_ne[0]),
+        float(cmd.end_ne[1]),
+        float(cmd.speed_mps),
+        float(cmd.gamma_rad),
+        float(cmd.r_zd_m),
+        float(p_W[0]),
+        float(p_W[1]),
+        float(p_W[2]),
+        float(v_W[0]),
+        float(v_W[1]),
+        float(v_W[2]),
+        params.tau_v_s,
+        params.k_r,
+        params.k_v,
+        g,
+        params.a_min_mps2,
+        params.a_max_mps2,
+        math.radians(params.phi_max_deg),
+    )
+    return SlowLoopOutput(
+        v_Hd_W=np.array(out[0:2]),
+        v_zd_mps=float(out[2]),
+        a_d_W=np.array(out[3:6]),
+        a_c_W=np.array(out[6:9]),
+        k=float(out[9]),
+        case=EnvelopeCase(out[10]),
+        v_H_max_mps=float(out[11]),
+    )
