@@ -1,0 +1,163 @@
+"""The ``noe`` command (../shared/spec/cli.md): parses, loads, calls the library; no logic.
+
+Exit status: 0 done; 2 the input was refused (a usage error, or a ``ScenarioError``: one line
+per problem on stderr, no traceback); 1 anything else (a bug: the traceback is printed).
+
+Every command gets that handling from ``NoeGroup``: a command added with ``@app.command()``
+(or to a sub-app) only has to raise ``ScenarioError`` for input it refuses.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import click
+import typer
+from typer.core import TyperGroup
+
+from noeflight import __version__
+from noeflight.scenario.errors import ScenarioError
+
+EXIT_REFUSED = 2  # cli.md: usage or scenario error (click's own usage errors exit 2 too)
+
+
+def report_refusal(exc: ScenarioError) -> None:
+    """Each problem on its own line on stderr (plain text: no markup, `tree[3]` stays)."""
+    for line in exc.problems or [str(exc)]:
+        click.echo(line, err=True)
+
+
+class NoeGroup(TyperGroup):
+    """Turns a ``ScenarioError`` raised anywhere below into exit status 2 without a traceback.
+
+    Sub-commands of sub-groups run inside the root group's ``invoke``, so handling it here
+    covers every command, including those of ``app.add_typer`` groups.
+    """
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except ScenarioError as exc:
+            report_refusal(exc)
+            ctx.exit(EXIT_REFUSED)
+
+
+app = typer.Typer(
+    name="noe",
+    cls=NoeGroup,
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_show_locals=False,
+    help="Automatic nap-of-the-earth flight (after Cheng & Lam, NASA Ames): simulate and "
+    "evaluate obstacle-avoidance guidance and control.",
+)
+scenarios_app = typer.Typer(
+    invoke_without_command=True, help="List the built-in scenarios, or show one as TOML."
+)
+app.add_typer(scenarios_app, name="scenarios")
+
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Override one scenario key, e.g. --set flight.speed_kt=20 or "
+        "--set region[0].density_per_ha=30 (VALUE is TOML; a bare word is a string). "
+        "Repeatable.",
+    ),
+]
+SeedOption = Annotated[
+    int | None, typer.Option("--seed", help="Replace the scenario's seed.", show_default=False)
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"noe (noeflight) {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """Automatic nap-of-the-earth flight: simulate and evaluate."""
+
+
+@scenarios_app.callback()
+def scenarios(ctx: typer.Context) -> None:
+    """List the built-in scenarios: one line each, name and description."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from noeflight.scenario import builtin_descriptions
+
+    descriptions = builtin_descriptions()
+    width = max((len(name) for name in descriptions), default=0)
+    for name, text in descriptions.items():
+        typer.echo(f"{name:<{width}}  {text}")
+
+
+@scenarios_app.command("show")
+def scenarios_show(
+    name: Annotated[str, typer.Argument(help="A built-in scenario's name.")],
+) -> None:
+    """Print a built-in scenario as a TOML file (every default explicit) to copy and edit."""
+    from noeflight.scenario import builtin_path, dump_scenario, load_scenario
+
+    builtin_path(name)  # refuses a name that is not a built-in (a file path is not shown)
+    typer.echo(dump_scenario(load_scenario(name)), nl=False)
+
+
+@app.command()
+def check(
+    scenario: Annotated[str, typer.Argument(help="A built-in scenario's name or a TOML file.")],
+    set_: SetOption = None,
+    seed: SeedOption = None,
+) -> None:
+    """Validate a scenario and build its world, without flying it.
+
+    Exit 0 when it can be flown, 2 with one line per problem when it cannot.
+    """
+    from noeflight.scenario import load_scenario
+
+    loaded = load_scenario(scenario, overrides=set_ or (), seed=seed)
+    build_world = _world_builder()
+    if build_world is None:
+        typer.echo(
+            f"{loaded.source}: note: the world was not built (noeflight.world.build is not "
+            "available), so random regions and DEM files were checked only by the schema",
+            err=True,
+        )
+    else:
+        build_world(loaded)  # raises ScenarioError for a region that cannot be filled, ...
+    n_objects = sum(len(getattr(loaded, k)) for k in ("tree", "house", "pole", "wire"))
+    typer.echo(
+        f"{loaded.source}: ok: {loaded.name!r}, {loaded.terrain.kind} terrain, route of "
+        f"{len(loaded.route.waypoints)} waypoints ({loaded.route.length_m():.0f} m), "
+        f"{n_objects} placed objects, {len(loaded.region)} random regions, seed {loaded.seed}"
+    )
+
+
+def _world_builder() -> Any:
+    """``noeflight.world.build.build_world``, or None while that module does not exist."""
+    try:
+        from noeflight.world.build import build_world
+    except ModuleNotFoundError as exc:
+        if exc.name in ("noeflight.world.build", "noeflight.world"):
+            return None
+        raise  # a dependency of the world builder is missing: a bug, not a user error
+    return build_world
+
+
+def main() -> None:
+    """The console script ``noe``."""
+    app()
+
+
+if __name__ == "__main__":
+    main()

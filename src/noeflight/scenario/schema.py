@@ -1,0 +1,698 @@
+"""The scenario file's schema (../shared/spec/scenario.md): pydantic v2 models.
+
+Every model refuses unknown keys (``extra="forbid"``) and coerces nothing: a number must be a
+TOML number (an integer is accepted where a float is expected), a string a TOML string, and
+NaN / infinities are refused everywhere. Points ``[north, east]`` are metres in W (north-east),
+heights are *up*. The models are frozen; sequences are tuples, so a ``Scenario`` is hashable.
+
+Derived defaults are resolved when a file is validated, so consumers always read numbers:
+``flight.start`` (the first waypoint), ``tree.crown_base_m`` (``CROWN_BASE_FRACTION`` of the
+height) and ``house.eave_height_m`` (``EAVE_FRACTION`` of the ridge height).
+
+The ``[sensor]``, ``[guidance]`` and ``[autopilot]`` tables are built from the frozen
+dataclasses ``SensorParams``, ``GuidanceParams`` and ``AutopilotParams``: their fields, types
+and defaults, so the defaults live in one place and a new field appears here by itself. Value
+checks for those fields are listed in ``SENSOR_CHECKS`` etc. below.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PrivateAttr,
+    StrictBool,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from noeflight.control.params import AutopilotParams
+from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
+from noeflight.sensing.params import SensorParams
+from noeflight.units import ft_to_m, kt_to_mps
+
+# ---------------------------------------------------------------------------------------------
+# Named defaults (the one place they live; the world builder reads the fractions too)
+# ---------------------------------------------------------------------------------------------
+SPEED_KT = 15.0  # Sec. IV: the examples are flown at a nominal 15 kt
+CLEARANCE_FT = 10.0  # Sec. IV: nominal ground clearance 10 ft
+GOAL_RADIUS_M = 15.0  # "reached": within this of the last waypoint (about one rotor diameter)
+HILLS_AMPLITUDE_M = 8.0  # gentle NOE relief; the spec's example value
+HILLS_WAVELENGTH_M = 250.0  # the spec's example value
+PRIOR_POSTING_M = 30.0  # Sec. III.C: a-priori terrain data ("DMA data") at ~30 m posting
+TRUNK_RADIUS_M = 0.3  # a 0.6 m trunk: a mature deciduous tree
+CROWN_BASE_FRACTION = 0.3  # crown bottom at 30 % of the tree height (a broad-leaf tree's bole)
+EAVE_FRACTION = 0.6  # eaves at 60 % of the ridge height (a pitched roof of ~35-40 deg)
+POLE_RADIUS_M = 0.15  # a 0.3 m wooden telephone pole
+WIRE_RADIUS_M = 0.01  # a 2 cm cable
+HOUSE_REGION_HEADING_DEG = (0.0, 360.0)  # random houses face any direction by default
+BASE_RATE_HZ = 100.0  # the plant's integration rate; every other rate must divide it
+LOG_RATE_HZ = 20.0  # one log row per slow-loop step
+SQM_PER_HECTARE = 10_000.0
+
+# Polygons: vertices closer than this (m) count as the same point; areas below this^2 as zero.
+GEOMETRY_EPS_M = 1e-9
+
+
+# ---------------------------------------------------------------------------------------------
+# Base model and scalar types
+# ---------------------------------------------------------------------------------------------
+_CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_by_name=False)
+
+
+class _Model(BaseModel):
+    model_config = _CONFIG
+
+
+Real = StrictFloat  # a TOML float or integer; not a bool, not a string, finite (config)
+PositiveReal = Annotated[StrictFloat, Field(gt=0)]
+NonNegReal = Annotated[StrictFloat, Field(ge=0)]
+NonNegInt = Annotated[StrictInt, Field(ge=0)]
+Text = StrictStr
+Point = tuple[Real, Real]  # [north, east] in metres
+CrownShape = Literal["ellipsoid", "cone"]
+
+
+def _scalar_to_range(value: Any) -> Any:
+    """A range key accepts one number for a fixed value: ``8`` means ``[8, 8]``."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return (value, value)
+    return value
+
+
+def _ordered_range(value: tuple[float, float]) -> tuple[float, float]:
+    if value[0] > value[1]:
+        raise PydanticCustomError(
+            "range_order",
+            "range [{a}, {b}]: the first value must not exceed the second",
+            {"a": value[0], "b": value[1]},
+        )
+    return value
+
+
+# A range [a, b] (uniform between a and b), a <= b; one number means a fixed value.
+Range = Annotated[
+    tuple[Real, Real], BeforeValidator(_scalar_to_range), AfterValidator(_ordered_range)
+]
+PositiveRange = Annotated[
+    tuple[PositiveReal, PositiveReal],
+    BeforeValidator(_scalar_to_range),
+    AfterValidator(_ordered_range),
+]
+
+
+def _one_or_many(value: Any) -> Any:
+    """``crown_shape = "cone"`` or ``crown_shape = ["cone", "ellipsoid"]`` (drawn from)."""
+    return (value,) if isinstance(value, str) else value
+
+
+ShapeChoice = Annotated[tuple[CrownShape, ...], BeforeValidator(_one_or_many), Field(min_length=1)]
+
+
+# ---------------------------------------------------------------------------------------------
+# Cross-field problems: raised as one ValidationError carrying every problem, each with the
+# location of the key it is about (pydantic prefixes the enclosing location).
+# ---------------------------------------------------------------------------------------------
+class _Problems:
+    def __init__(self) -> None:
+        self.items: list[InitErrorDetails] = []
+
+    def add(self, loc: tuple[str | int, ...], message: str, value: Any = None) -> None:
+        self.items.append(
+            InitErrorDetails(
+                type=PydanticCustomError("scenario_value", "{message}", {"message": message}),
+                loc=loc,
+                input=value,
+            )
+        )
+
+    def raise_if_any(self, title: str) -> None:
+        if self.items:
+            raise ValidationError.from_exception_data(title, self.items)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _fill(data: Any, key: str) -> bool:
+    """``key`` is absent and can be derived from a valid ``height_m``."""
+    return isinstance(data, dict) and key not in data and _is_number(data.get("height_m"))
+
+
+def _is_point(value: Any) -> bool:
+    return isinstance(value, list | tuple) and len(value) == 2 and all(map(_is_number, value))
+
+
+# ---------------------------------------------------------------------------------------------
+# [flight], [route], [sim], [vehicle]
+# ---------------------------------------------------------------------------------------------
+class Flight(_Model):
+    speed_kt: PositiveReal = SPEED_KT
+    clearance_ft: PositiveReal = CLEARANCE_FT
+    # [north, east]; resolved to the first waypoint by Scenario when not given.
+    start: Point = None  # type: ignore[assignment]
+    heading_deg: Real | None = None  # None: along the first route leg
+    max_time_s: PositiveReal | None = None  # None: the runner picks
+
+    @property
+    def speed_mps(self) -> float:
+        return kt_to_mps(self.speed_kt)
+
+    @property
+    def clearance_m(self) -> float:
+        return ft_to_m(self.clearance_ft)
+
+
+class Route(_Model):
+    waypoints: Annotated[tuple[Point, ...], Field(min_length=2)]
+    goal_radius_m: PositiveReal = GOAL_RADIUS_M
+
+    @model_validator(mode="after")
+    def _distinct(self) -> Route:
+        problems = _Problems()
+        for i in range(1, len(self.waypoints)):
+            a, b = self.waypoints[i - 1], self.waypoints[i]
+            if math.hypot(b[0] - a[0], b[1] - a[1]) <= GEOMETRY_EPS_M:
+                problems.add(
+                    ("waypoints", i), f"waypoint {i} repeats waypoint {i - 1} (a leg of length 0)"
+                )
+        problems.raise_if_any("Route")
+        return self
+
+    def length_m(self) -> float:
+        return sum(
+            math.hypot(b[0] - a[0], b[1] - a[1])
+            for a, b in zip(self.waypoints[:-1], self.waypoints[1:], strict=True)
+        )
+
+
+class Sim(_Model):
+    base_rate_hz: PositiveReal = BASE_RATE_HZ
+    log_rate_hz: PositiveReal = LOG_RATE_HZ
+
+
+class Vehicle(_Model):
+    model: Literal["generic"] = "generic"
+
+
+# ---------------------------------------------------------------------------------------------
+# [terrain]: one model per kind, so a key of another kind is refused as an unknown key
+# ---------------------------------------------------------------------------------------------
+class FlatTerrain(_Model):
+    kind: Literal["flat"]
+    elevation_m: Real = 0.0
+    prior_posting_m: PositiveReal = PRIOR_POSTING_M
+
+
+class HillsTerrain(_Model):
+    kind: Literal["hills"]
+    elevation_m: Real = 0.0  # the datum the hills stand on
+    amplitude_m: NonNegReal = HILLS_AMPLITUDE_M
+    wavelength_m: PositiveReal = HILLS_WAVELENGTH_M
+    prior_posting_m: PositiveReal = PRIOR_POSTING_M
+
+
+class DemTerrain(_Model):
+    kind: Literal["dem"]
+    # Relative to the scenario file; stored resolved (absolute), so a dumped scenario loads
+    # back to the same file from anywhere.
+    path: Text
+    origin: Point | None = None  # [lat, lon] or [x, y] in the file's CRS; None: its centre
+    prior_posting_m: PositiveReal = PRIOR_POSTING_M
+
+    @field_validator("path")
+    @classmethod
+    def _exists(cls, value: str, info: ValidationInfo) -> str:
+        if not value:
+            raise PydanticCustomError("scenario_value", "must name a file")
+        base = Path((info.context or {}).get("base_dir") or ".")
+        path = Path(value).expanduser()
+        if not path.is_absolute():
+            path = base / path
+        if not path.is_file():
+            raise PydanticCustomError("scenario_value", "no such file: {path}", {"path": str(path)})
+        return str(path.resolve())
+
+
+Terrain = Annotated[FlatTerrain | HillsTerrain | DemTerrain, Discriminator("kind")]
+TERRAIN_KINDS = ("flat", "hills", "dem")
+
+
+# ---------------------------------------------------------------------------------------------
+# Hand-placed objects: [[tree]], [[house]], [[pole]], [[wire]]
+# ---------------------------------------------------------------------------------------------
+class Tree(_Model):
+    at: Point
+    height_m: PositiveReal  # top of the crown above the ground
+    crown_radius_m: PositiveReal
+    trunk_radius_m: PositiveReal = TRUNK_RADIUS_M
+    crown_shape: CrownShape = "ellipsoid"
+    # Bottom of the crown above the ground; resolved to CROWN_BASE_FRACTION * height_m.
+    crown_base_m: NonNegReal = None  # type: ignore[assignment]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_crown_base(cls, data: Any) -> Any:
+        if _fill(data, "crown_base_m"):
+            data = {**data, "crown_base_m": CROWN_BASE_FRACTION * data["height_m"]}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Tree:
+        problems = _Problems()
+        if self.crown_base_m >= self.height_m:
+            problems.add(
+                ("crown_base_m",),
+                f"must be below height_m = {self.height_m:g} (got {self.crown_base_m:g})",
+                self.crown_base_m,
+            )
+        if self.trunk_radius_m >= self.crown_radius_m:
+            problems.add(
+                ("trunk_radius_m",),
+                f"must be smaller than crown_radius_m = {self.crown_radius_m:g} "
+                f"(got {self.trunk_radius_m:g})",
+                self.trunk_radius_m,
+            )
+        problems.raise_if_any("Tree")
+        return self
+
+
+class House(_Model):
+    at: Point  # centre of the footprint
+    size_m: tuple[PositiveReal, PositiveReal]  # [length, width]
+    height_m: PositiveReal  # ridge height above the ground
+    heading_deg: Real = 0.0  # direction of the length axis, clockwise from north
+    # Eave height above the ground; resolved to EAVE_FRACTION * height_m.
+    eave_height_m: PositiveReal = None  # type: ignore[assignment]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_eaves(cls, data: Any) -> Any:
+        if _fill(data, "eave_height_m"):
+            data = {**data, "eave_height_m": EAVE_FRACTION * data["height_m"]}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> House:
+        problems = _Problems()
+        if self.eave_height_m >= self.height_m:
+            problems.add(
+                ("eave_height_m",),
+                f"must be below height_m = {self.height_m:g} (got {self.eave_height_m:g})",
+                self.eave_height_m,
+            )
+        problems.raise_if_any("House")
+        return self
+
+
+class Pole(_Model):
+    at: Point
+    height_m: PositiveReal
+    radius_m: PositiveReal = POLE_RADIUS_M
+
+
+class Wire(_Model):
+    from_: Point = Field(alias="from")  # `from` is a Python keyword
+    to: Point
+    height_m: PositiveReal  # above the ground at each end
+    radius_m: PositiveReal = WIRE_RADIUS_M
+
+    @model_validator(mode="after")
+    def _not_degenerate(self) -> Wire:
+        problems = _Problems()
+        if math.hypot(self.to[0] - self.from_[0], self.to[1] - self.from_[1]) <= GEOMETRY_EPS_M:
+            problems.add(("to",), "must differ from `from` (a wire of length 0)", self.to)
+        problems.raise_if_any("Wire")
+        return self
+
+
+# ---------------------------------------------------------------------------------------------
+# [[region]]: random placement in a polygon, one model per kind
+# ---------------------------------------------------------------------------------------------
+def _cross(o: Point, a: Point, b: Point) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _on_segment(p: Point, a: Point, b: Point) -> bool:
+    """p, known to be collinear with a-b, lies within the segment's bounding box."""
+    return (
+        min(a[0], b[0]) - GEOMETRY_EPS_M <= p[0] <= max(a[0], b[0]) + GEOMETRY_EPS_M
+        and min(a[1], b[1]) - GEOMETRY_EPS_M <= p[1] <= max(a[1], b[1]) + GEOMETRY_EPS_M
+    )
+
+
+def segments_intersect(a: Point, b: Point, c: Point, d: Point) -> bool:
+    """Closed segments a-b and c-d share at least one point (touching counts)."""
+    d1, d2 = _cross(c, d, a), _cross(c, d, b)
+    d3, d4 = _cross(a, b, c), _cross(a, b, d)
+    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
+        return True
+    eps = GEOMETRY_EPS_M**2
+    return (
+        (abs(d1) <= eps and _on_segment(a, c, d))
+        or (abs(d2) <= eps and _on_segment(b, c, d))
+        or (abs(d3) <= eps and _on_segment(c, a, b))
+        or (abs(d4) <= eps and _on_segment(d, a, b))
+    )
+
+
+def polygon_area_m2(polygon: Iterable[Point]) -> float:
+    """Signed area by the shoelace formula (positive when the vertices turn north -> east)."""
+    pts = list(polygon)
+    return 0.5 * sum(
+        pts[i][0] * pts[(i + 1) % len(pts)][1] - pts[(i + 1) % len(pts)][0] * pts[i][1]
+        for i in range(len(pts))
+    )
+
+
+def polygon_problem(polygon: tuple[Point, ...]) -> str | None:
+    """Why ``polygon`` is not a simple polygon of positive area, or None when it is."""
+    n = len(polygon)
+    edges = [(polygon[i], polygon[(i + 1) % n]) for i in range(n)]
+    for i, (a, b) in enumerate(edges):
+        if math.hypot(b[0] - a[0], b[1] - a[1]) <= GEOMETRY_EPS_M:
+            j = (i + 1) % n
+            what = "repeats the first vertex" if j == 0 else f"repeats vertex {i}"
+            return f"vertex {j} {what} (list each corner once; the polygon closes itself)"
+    for i in range(n):
+        for j in range(i + 1, n):
+            (a, b), (c, d) = edges[i], edges[j]
+            adjacent = j == i + 1 or (i == 0 and j == n - 1)
+            if adjacent:
+                # Adjacent edges share one vertex; they must not fold back along each other.
+                shared, p, q = (b, a, d) if j == i + 1 else (a, b, c)
+                collinear = abs(_cross(shared, p, q)) <= GEOMETRY_EPS_M**2
+                same_way = (p[0] - shared[0]) * (q[0] - shared[0]) + (p[1] - shared[1]) * (
+                    q[1] - shared[1]
+                ) > 0
+                if collinear and same_way and n > 3:
+                    return f"edges {i} and {j} fold back onto each other"
+            elif segments_intersect(a, b, c, d):
+                return f"edges {i} and {j} cross (the polygon must not intersect itself)"
+    if abs(polygon_area_m2(polygon)) <= GEOMETRY_EPS_M**2:
+        return "has zero area"
+    return None
+
+
+class _Region(_Model):
+    polygon: Annotated[tuple[Point, ...], Field(min_length=3)]
+    count: NonNegInt | None = None
+    density_per_ha: NonNegReal | None = None  # objects per hectare (10 000 m^2)
+    min_spacing_m: NonNegReal = 0.0  # centre to centre, between any two placed objects
+
+    @field_validator("polygon")
+    @classmethod
+    def _simple(cls, value: tuple[Point, ...]) -> tuple[Point, ...]:
+        why = polygon_problem(value)
+        if why is not None:
+            raise PydanticCustomError("scenario_value", "{why}", {"why": why})
+        return value
+
+    @model_validator(mode="after")
+    def _count_or_density(self) -> _Region:
+        problems = _Problems()
+        if (self.count is None) == (self.density_per_ha is None):
+            where = ("count",) if self.count is not None else ()
+            problems.add(where, "give exactly one of count and density_per_ha")
+        self._check_ranges(problems)
+        problems.raise_if_any("Region")
+        return self
+
+    def _check_ranges(self, problems: _Problems) -> None:
+        """Cross-range checks of a kind (overridden)."""
+
+    @property
+    def area_m2(self) -> float:
+        return abs(polygon_area_m2(self.polygon))
+
+    @property
+    def area_ha(self) -> float:
+        return self.area_m2 / SQM_PER_HECTARE
+
+
+class TreeRegion(_Region):
+    kind: Literal["tree"]
+    height_m: PositiveRange
+    crown_radius_m: PositiveRange
+    trunk_radius_m: PositiveRange = (TRUNK_RADIUS_M, TRUNK_RADIUS_M)
+    crown_shape: ShapeChoice = ("ellipsoid",)  # drawn uniformly from this list
+
+    def _check_ranges(self, problems: _Problems) -> None:
+        if self.trunk_radius_m[1] >= self.crown_radius_m[0]:
+            problems.add(
+                ("trunk_radius_m",),
+                f"the largest trunk ({self.trunk_radius_m[1]:g}) must be smaller than the "
+                f"smallest crown_radius_m ({self.crown_radius_m[0]:g})",
+            )
+
+
+class HouseRegion(_Region):
+    kind: Literal["house"]
+    height_m: PositiveRange
+    length_m: PositiveRange
+    width_m: PositiveRange
+    heading_deg: Range = HOUSE_REGION_HEADING_DEG
+
+
+class PoleRegion(_Region):
+    kind: Literal["pole"]
+    height_m: PositiveRange
+    radius_m: PositiveRange = (POLE_RADIUS_M, POLE_RADIUS_M)
+
+
+Region = Annotated[TreeRegion | HouseRegion | PoleRegion, Discriminator("kind")]
+REGION_KINDS = ("tree", "house", "pole")
+
+
+# ---------------------------------------------------------------------------------------------
+# [sensor], [guidance], [autopilot]: models built from the parameter dataclasses
+# ---------------------------------------------------------------------------------------------
+# Value checks by field name (pydantic Field constraints). A field not listed gets only its
+# type check, except that any `*_hz` field must be positive. tests/test_scenario_schema.py
+# fails when a listed name is no longer a field, so a rename is noticed.
+SENSOR_CHECKS: dict[str, dict[str, Any]] = {
+    "pixels": {"ge": 2},
+    "fov_deg": {"gt": 0, "lt": 180},
+    "max_range_m": {"gt": 0},
+    "noise_m": {"ge": 0},
+    "look_down_deg": {"gt": -90, "lt": 90},
+}
+GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
+    "reference_lookahead_s": {"gt": 0},
+    "far_off_route_m": {"gt": 0},
+    "range_map_sector_deg": {"gt": 0, "le": 360},
+    "range_map_step_deg": {"gt": 0},
+    "range_map_max_m": {"gt": 0},
+    "obstacle_rise_m": {"gt": 0},
+    "safety_margin_m": {"ge": 0},
+    "max_deviation_deg": {"gt": 0, "le": 180},
+    "turning_point_jump_m": {"gt": 0},
+    "hover_turn_tolerance_deg": {"gt": 0, "lt": 180},
+    "profile_lookahead_s": {"gt": 0},
+    "max_climb_rate_mps": {"gt": 0},
+}
+AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
+    "tau_v_s": {"gt": 0},
+    "k_r": {"gt": 0},
+    "k_v": {"gt": 0},
+    "a_min_mps2": {"ge": 0},
+    "a_max_mps2": {"gt": 0},
+    "phi_max_deg": {"gt": 0, "lt": 90},
+    "fast_omega_rad_s": {"gt": 0},
+    "fast_zeta": {"gt": 0},
+}
+# Fields whose value must be one of a fixed set of names.
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("guidance", "law"): KNOWN_LAWS}
+
+_STRICT = {float: StrictFloat, int: StrictInt, str: StrictStr, bool: StrictBool}
+
+
+def _strict(tp: Any) -> Any:
+    """The strict version of a dataclass field's type (recursing into tuples and unions)."""
+    if tp in _STRICT:
+        return _STRICT[tp]
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is tuple:
+        return tuple[tuple(_strict(a) if a is not Ellipsis else a for a in args)]  # type: ignore[misc]
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        return typing.Union[tuple(_strict(a) for a in args)]  # noqa: UP007
+    return tp
+
+
+def table_model(
+    table: str,
+    params_cls: type,
+    checks: dict[str, dict[str, Any]],
+    validators: dict[str, Any] | None = None,
+) -> type[BaseModel]:
+    """A strict, closed pydantic model with the fields, types and defaults of ``params_cls``."""
+    hints = typing.get_type_hints(params_cls)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(params_cls):
+        tp = _strict(hints[f.name])
+        constraints = dict(checks.get(f.name, {}))
+        if not constraints and f.name.endswith("_hz"):
+            constraints = {"gt": 0}  # a rate is positive
+        if (table, f.name) in CHOICES:
+            tp = Literal[CHOICES[(table, f.name)]]  # type: ignore[valid-type]
+        if f.default is not dataclasses.MISSING:
+            info = Field(default=f.default, **constraints)
+        elif f.default_factory is not dataclasses.MISSING:
+            info = Field(default_factory=f.default_factory, **constraints)
+        else:
+            info = Field(**constraints)
+        fields[f.name] = (tp, info)
+    model = create_model(
+        f"{table.capitalize()}Table",
+        __config__=_CONFIG,
+        __validators__=validators or {},
+        **fields,
+    )
+    model.__doc__ = f"The [{table}] table: the fields of {params_cls.__name__}."
+    return model
+
+
+def _autopilot_consistent(self: Any) -> Any:
+    problems = _Problems()
+    if self.a_min_mps2 >= self.a_max_mps2:
+        problems.add(
+            ("a_min_mps2",),
+            f"must be below a_max_mps2 = {self.a_max_mps2:g} (got {self.a_min_mps2:g})",
+            self.a_min_mps2,
+        )
+    problems.raise_if_any("Autopilot")
+    return self
+
+
+SensorTable = table_model("sensor", SensorParams, SENSOR_CHECKS)
+GuidanceTable = table_model("guidance", GuidanceParams, GUIDANCE_CHECKS)
+AutopilotTable = table_model(
+    "autopilot",
+    AutopilotParams,
+    AUTOPILOT_CHECKS,
+    {"_consistent": model_validator(mode="after")(_autopilot_consistent)},
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# The scenario
+# ---------------------------------------------------------------------------------------------
+class Scenario(_Model):
+    """One validated scenario file. See docs/scenarios.md for every key."""
+
+    name: Annotated[StrictStr, Field(min_length=1)]
+    description: Text = ""
+    seed: NonNegInt = 0  # every random draw of this scenario comes from it
+    flight: Flight = Flight()
+    route: Route
+    terrain: Terrain = FlatTerrain(kind="flat")
+    tree: tuple[Tree, ...] = ()
+    house: tuple[House, ...] = ()
+    pole: tuple[Pole, ...] = ()
+    wire: tuple[Wire, ...] = ()
+    region: tuple[Region, ...] = ()
+    sensor: SensorTable = SensorTable()  # type: ignore[valid-type]
+    guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
+    autopilot: AutopilotTable = AutopilotTable()  # type: ignore[valid-type]
+    vehicle: Vehicle = Vehicle()
+    sim: Sim = Sim()
+
+    # Where it came from, for error lines (not part of the scenario: equality ignores it).
+    _source: str = PrivateAttr(default="<scenario>")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _resolve_defaults(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        terrain = data.get("terrain")
+        if isinstance(terrain, dict) and "kind" not in terrain:
+            data["terrain"] = {"kind": "flat", **terrain}  # the default terrain is flat
+        flight = data.setdefault("flight", {})
+        route = data.get("route")
+        if isinstance(flight, dict) and "start" not in flight and isinstance(route, dict):
+            waypoints = route.get("waypoints")
+            if isinstance(waypoints, list | tuple) and waypoints and _is_point(waypoints[0]):
+                data["flight"] = {**flight, "start": waypoints[0]}
+        return data
+
+    @model_validator(mode="after")
+    def _rates_divide_base(self) -> Scenario:
+        # DESIGN: the loop counts integer ticks of the base rate, so every rate divides it.
+        problems = _Problems()
+        base = self.sim.base_rate_hz
+        for loc, hz in self.rates_hz().items():
+            ratio = base / hz
+            if hz > base:
+                problems.add(loc, f"{hz:g} Hz exceeds sim.base_rate_hz = {base:g} Hz", hz)
+            elif abs(ratio - round(ratio)) > 1e-9 * ratio:
+                problems.add(
+                    loc,
+                    f"{hz:g} Hz does not divide sim.base_rate_hz = {base:g} Hz "
+                    f"(base / rate = {ratio:g} is not a whole number)",
+                    hz,
+                )
+        problems.raise_if_any("Scenario")
+        return self
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.__dict__ == other.__dict__
+
+    def __hash__(self) -> int:
+        return hash(tuple(self.__dict__.values()))
+
+    def rates_hz(self) -> dict[tuple[str, str], float]:
+        """Every rate of the configuration that must divide ``sim.base_rate_hz``."""
+        rates: dict[tuple[str, str], float] = {("sim", "log_rate_hz"): self.sim.log_rate_hz}
+        for table in ("sensor", "guidance", "autopilot"):
+            for key, value in getattr(self, table).model_dump().items():
+                if key.endswith("_hz"):
+                    rates[(table, key)] = value
+        return rates
+
+    @property
+    def source(self) -> str:
+        """The file (or built-in) this scenario was loaded from, as error lines name it."""
+        return self._source
+
+    def problem(self, location: str, message: str) -> str:
+        """One error line ``FILE: LOCATION: message``, e.g. for ``ScenarioError([...])``."""
+        return f"{self._source}: {location}: {message}"
+
+    def sensor_params(self) -> SensorParams:
+        return SensorParams(**self.sensor.model_dump())
+
+    def guidance_params(self) -> GuidanceParams:
+        return GuidanceParams(**self.guidance.model_dump())
+
+    def autopilot_params(self) -> AutopilotParams:
+        return AutopilotParams(**self.autopilot.model_dump())
+
+    def initial_heading_rad(self) -> float:
+        """``flight.heading_deg`` in radians, or the first route leg's direction (from north)."""
+        if self.flight.heading_deg is not None:
+            return math.radians(self.flight.heading_deg)
+        (n0, e0), (n1, e1) = self.route.waypoints[0], self.route.waypoints[1]
+        return math.atan2(e1 - e0, n1 - n0)
