@@ -34,3 +34,31 @@ class BodyShape:
         """Largest horizontal half-extent of the body about the centre of gravity (level)."""
         hub = self.rotor_center()
         return float(max(self.rotor_radius_m + np.hypot(hub[0], hub[1]), self.fuselage_radius_m))
+
+
+# Half-thickness of the rotor disc for clearance (chosen): the teetering blades' flapping
+# and coning move the tips a few tenths of a metre about the hub plane.
+ROTOR_HALF_THICKNESS_M = 0.3
+
+
+def body_shape(params) -> BodyShape:
+    """The clearance shape of ``params`` (a ``HelicopterParams``; sources in params.py).
+
+    Rotor disc at the hub (JSBSim ah1s: 6.5 ft above, 0.33 ft forward of the CG), radius
+    22 ft; fuselage capsule along the body x-axis through the CG from the nose (175 in ahead
+    of the CG) to the tail (fuselage length 44 ft 7 in), its radius included in that length;
+    skids 80 in below the CG. Hub height + skid height = 4.01 m, against the published
+    13 ft 5 in (4.09 m) to the top of the rotor head.
+    """
+    r = params.fuselage_radius_m
+    nose = params.nose_forward_of_cg_m
+    tail = params.fuselage_length_m - nose
+    return BodyShape(
+        rotor_center_B=(params.hub_forward_of_cg_m, 0.0, -params.hub_above_cg_m),
+        rotor_radius_m=params.rotor_radius_m,
+        rotor_half_thickness_m=ROTOR_HALF_THICKNESS_M,
+        fuselage_a_B=(nose - r, 0.0, 0.0),
+        fuselage_b_B=(-(tail - r), 0.0, 0.0),
+        fuselage_radius_m=r,
+        skid_below_cg_m=params.skid_below_cg_m,
+    )

@@ -1,0 +1,336 @@
+"""Helicopter parameters (Sec. III.A: "a generic helicopter ... with a built-in SCAS").
+
+The one place where the vehicle's defaults live. The default airframe is the AH-1S (Bell 209)
+as JSBSim's ``aircraft/ah1s`` model has it, with the stability and control derivatives that
+/work/shared/reference/helicopter-data.md ("the data sheet") lists for it. Every number below
+names its source or the reason it was chosen.
+
+``pack(params)`` turns the frozen dataclass into one flat float64 array (indices ``P_*``)
+that the numba-compiled plant reads; it is built once per parameter set.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from functools import lru_cache
+
+import numpy as np
+
+from noeflight.units import DEG_TO_RAD, FT_TO_M, G0, KT_TO_MPS, LB_TO_KG, SLUG_FT2_TO_KG_M2
+
+FT2_TO_M2 = FT_TO_M * FT_TO_M
+IN_TO_M = 0.0254
+
+# The stability-derivative table's rows, in the packed order. Force rows are per unit mass
+# (X, Y, Z on u, v, w in 1/s), moment rows per unit inertia (L, M, N on u, v, w in
+# rad/s^2 per m/s; rate derivatives in 1/s), as in the data sheet.
+DERIVATIVE_NAMES = (
+    "Xu", "Xw", "Zu", "Zw", "Mu", "Mw", "Mq", "Mp",
+    "Yv", "Lv", "Lp", "Lq", "Nv", "Np", "Nr",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class HelicopterParams:
+    # ---- mass and inertia (data sheet, AH-1S column: JSBSim ah1s.xml mass_balance) ----
+    mass_kg: float = 8500.0 * LB_TO_KG  # 8500 lb gross weight (JSBSim trim weight)
+    Ixx_kg_m2: float = 2593.0 * SLUG_FT2_TO_KG_M2
+    Iyy_kg_m2: float = 14320.0 * SLUG_FT2_TO_KG_M2
+    Izz_kg_m2: float = 12330.0 * SLUG_FT2_TO_KG_M2
+    Ixz_kg_m2: float = 0.0  # data sheet: 0
+    g_mps2: float = G0
+    rho_kg_m3: float = 1.225  # ISA sea level (the data sheet's derivatives are at sea level)
+
+    # ---- main rotor (data sheet: R 22 ft, 2 blades, 324 rpm) ----
+    rotor_radius_m: float = 22.0 * FT_TO_M
+    rotor_speed_rad_s: float = 324.0 * 2.0 * math.pi / 60.0
+    # Lock number: not on the data sheet. 5.2 is a typical value for the heavy two-bladed
+    # teetering rotors of the UH-1/AH-1 family (chosen, not measured); it sets the flapping
+    # time constant 16 / (Lock * Omega) = 0.091 s.
+    lock_number: float = 5.2
+    # Thrust lag: the Pitt-Peters uniform dynamic-inflow time constant in hover,
+    # tau = (8 / 3 pi) / (4 lambda_0 Omega) with lambda_0 = sqrt(C_T / 2) = 0.046 for
+    # T = m g, R = 6.71 m, Omega R = 227 m/s at sea level: 0.849 / (4 * 0.046 * 33.9) = 0.136 s.
+    thrust_lag_s: float = 0.136
+
+    # ---- rigging: stick (normalised) to blade angles ----
+    # Collective: theta0 = 0.22 * coll + 0.14 rad (JSBSim ah1s, data sheet "rotor control").
+    coll_gain_rad: float = 0.22
+    coll_bias_rad: float = 0.14
+    # Cyclic blade angle per unit stick. Chosen: about the Bell 209's cyclic travel
+    # (~ +-10 deg longitudinal, ~ +-8 deg lateral); with these the 40 kt trim sits well inside
+    # the travel and one stick unit gives -4.5 rad/s^2 pitch and 20 rad/s^2 roll acceleration.
+    long_gain_rad: float = 0.17
+    lat_gain_rad: float = 0.14
+    # Tail-rotor pitch theta_tr = tr_bias - ped_gain * ped. The data sheet's trim (pedal 0.39
+    # in JSBSim's sense at theta_tr 0.144 rad) gives 0.144 / 0.39 = 0.37 rad per unit. The minus
+    # sign: +ped is right pedal = nose right here, and N_theta_tr < 0 (more tail-rotor pitch
+    # yaws the nose left), so the hover trim pedal is -0.39 (left pedal against torque).
+    ped_gain_rad: float = 0.37
+    tr_bias_rad: float = 0.0
+
+    # ---- actuators (data sheet: JSBSim lags collective 0.1 s, cyclic and pedal 0.05 s) ----
+    # Order everywhere [long, lat, coll, ped]. Travel limits in stick units: the stick's range.
+    actuator_lag_s: tuple[float, float, float, float] = (0.05, 0.05, 0.1, 0.05)
+    actuator_min: tuple[float, float, float, float] = (-1.0, -1.0, 0.0, -1.0)
+    actuator_max: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+
+    # ---- hover control derivatives (data sheet, AH-1S, per rad of blade angle) ----
+    Z_coll: float = -98.2  # m/s^2 per rad: thrust per mass, slope
+    Y_tr: float = 5.20  # m/s^2 per rad of tail-rotor pitch (absolute: balances the torque)
+    L_lat: float = 145.8  # rad/s^2 per rad of lateral disc tilt b1
+    L_tr: float = 6.38
+    L_coll: float = -0.94
+    M_long: float = -26.5  # rad/s^2 per rad of longitudinal disc tilt a1 (+ forward)
+    M_coll: float = -1.67
+    M_tr: float = -0.12
+    N_coll: float = 11.3  # torque reaction
+    N_tr: float = -9.89
+    N_lat: float = -0.23
+    # The rigging about which the control moments are linear: the data sheet's hover trim,
+    # collective 15.2 deg and tail-rotor pitch 0.144 rad.
+    theta0_ref_rad: float = 15.2 * DEG_TO_RAD
+    theta_tr_ref_rad: float = 0.144
+
+    # ---- stability derivatives (data sheet, AH-1S hover / 20 kt / 40 kt columns: central
+    # finite differences on JSBSim 1.3.3's ah1s). Interpolated linearly in airspeed, held
+    # constant beyond the last speed. ----
+    table_speeds_kt: tuple[float, ...] = (0.0, 20.0, 40.0)
+    Xu: tuple[float, ...] = (-0.0056, -0.0129, -0.0183)
+    Xw: tuple[float, ...] = (-0.0007, -0.0011, -0.0073)
+    Zu: tuple[float, ...] = (-0.0035, -0.203, -0.155)
+    Zw: tuple[float, ...] = (-0.321, -0.439, -0.664)
+    Mu: tuple[float, ...] = (0.039, 0.041, 0.025)
+    Mw: tuple[float, ...] = (-0.006, -0.002, -0.021)
+    Mq: tuple[float, ...] = (-2.227, -2.304, -2.432)
+    Mp: tuple[float, ...] = (0.825, 0.665, 0.677)
+    Yv: tuple[float, ...] = (-0.030, -0.045, -0.077)
+    Lv: tuple[float, ...] = (-0.191, -0.180, -0.158)
+    Lp: tuple[float, ...] = (-12.31, -12.06, -12.25)
+    Lq: tuple[float, ...] = (-4.658, -4.736, -4.746)
+    Nv: tuple[float, ...] = (0.034, 0.066, 0.108)
+    Np: tuple[float, ...] = (0.050, 0.056, 0.079)
+    Nr: tuple[float, ...] = (-0.308, -0.428, -0.638)
+    # Beyond the last speed Zu fades linearly to zero over this span (chosen): held at -0.155
+    # it would keep adding lift without bound (the aircraft would float without thrust by
+    # ~120 kt); a fade keeps Z smooth (C1) through 40 kt so the linearisation there is clean.
+    zu_fade_kt: float = 20.0
+
+    # ---- fuselage drag, D_i = -0.5 rho f_i |V_i| V_i per body axis (JSBSim ah1s.xml, from
+    # Heffley's minimum-complexity model: X_fus_uu -30 ft^2 scaled by JSBSim's 0.35,
+    # Y_fus_vv -275 ft^2, Z_fus_ww -82 ft^2). The Xu column already holds the drag slope,
+    # so the rotor part of X is made to cancel it up to the table's last speed. ----
+    f_x_m2: float = 0.35 * 30.0 * FT2_TO_M2
+    f_y_m2: float = 275.0 * FT2_TO_M2
+    f_z_m2: float = 82.0 * FT2_TO_M2
+
+    # ---- SCAS (data sheet: JSBSim's AH-1S AFCS, modelled on the CH-54 AFCS, NASA TP-1285) ----
+    scas_enabled: bool = True  # on by default, as in the paper (Sec. III.A)
+    scas_pitch_att: float = 0.281  # stick per rad of (theta - theta_ref)
+    scas_pitch_rate: float = 0.727  # stick per rad/s of q
+    scas_roll_att: float = -0.133  # stick per rad of (phi - phi_ref)
+    scas_roll_rate: float = -0.096  # stick per rad/s of p
+    # Yaw: rate damping only. JSBSim's yaw channel is a heading-hold PI (kp 0.33); a heading
+    # hold would fight the autopilot's heading command, so its proportional gain is applied
+    # to the yaw rate instead (stick per rad/s of r; minus: nose-right rate -> left pedal).
+    scas_yaw_rate: float = -0.33
+    scas_authority: float = 0.2  # each channel clipped to +-20 % of stick travel
+    # Attitude-hold references. None: the hover trim attitude (hover_trim_attitude()).
+    scas_phi_ref_rad: float | None = None
+    scas_theta_ref_rad: float | None = None
+
+    # ---- size (for BodyShape; see geometry.body_shape) ----
+    fuselage_length_m: float = (44.0 + 7.0 / 12.0) * FT_TO_M  # 44 ft 7 in, Bell AH-1S
+    # Height to the rotor head, 13 ft 5 in (Bell AH-1S published figure).
+    height_m: float = (13.0 + 5.0 / 12.0) * FT_TO_M
+    # JSBSim ah1s.xml: CG at z = 75 in, skid contacts at z = -5 in (structural frame, z up).
+    skid_below_cg_m: float = 80.0 * IN_TO_M
+    # JSBSim ah1s.xml metrics: rotor hub 6.5 ft above and 0.333 ft forward of the CG.
+    hub_above_cg_m: float = 6.5 * FT_TO_M
+    hub_forward_of_cg_m: float = 0.3333 * FT_TO_M
+    # JSBSim ah1s.xml: CG 175 in aft of the structural origin, taken as the nose.
+    nose_forward_of_cg_m: float = 175.0 * IN_TO_M
+    # Fuselage cross-section for clearance: the skid track is +-42 in (JSBSim contacts) and
+    # the fuselage is ~1 m wide; 1.2 m encloses both about the CG line.
+    fuselage_radius_m: float = 1.2
+
+    # ---------------- derived quantities ----------------
+    @property
+    def flapping_lag_s(self) -> float:
+        """First-order flapping time constant 16 / (Lock * Omega)."""
+        return 16.0 / (self.lock_number * self.rotor_speed_rad_s)
+
+    @property
+    def inertia_B(self) -> np.ndarray:
+        """The full inertia tensor in B (kg m^2), Ixz in the product-of-inertia sign convention."""
+        return np.array(
+            [
+                [self.Ixx_kg_m2, 0.0, -self.Ixz_kg_m2],
+                [0.0, self.Iyy_kg_m2, 0.0],
+                [-self.Ixz_kg_m2, 0.0, self.Izz_kg_m2],
+            ]
+        )
+
+    @property
+    def theta0_zero_thrust_rad(self) -> float:
+        """Collective at which the steady thrust is zero: theta0_0.
+
+        Chosen so the hover trim is exactly at theta0_ref (15.2 deg): in hover with the
+        reference rigging the control moments vanish (a1 = b1 = 0), the tail rotor's side force
+        Y_tr * theta_tr_ref is balanced by a bank, and the thrust per mass is
+        sqrt(g^2 - (Y_tr theta_tr_ref)^2).
+        """
+        y = self.Y_tr * self.theta_tr_ref_rad
+        a_hover = math.sqrt(self.g_mps2**2 - y * y)
+        return self.theta0_ref_rad - a_hover / (-self.Z_coll)
+
+    def hover_trim_attitude(self) -> tuple[float, float]:
+        """(phi, theta) of the hover trim, closed form (see theta0_zero_thrust_rad)."""
+        y = self.Y_tr * self.theta_tr_ref_rad
+        return math.asin(-y / self.g_mps2), 0.0
+
+    def scas_references(self) -> tuple[float, float]:
+        phi_h, theta_h = self.hover_trim_attitude()
+        phi = phi_h if self.scas_phi_ref_rad is None else self.scas_phi_ref_rad
+        theta = theta_h if self.scas_theta_ref_rad is None else self.scas_theta_ref_rad
+        return phi, theta
+
+    def __post_init__(self) -> None:
+        n = len(self.table_speeds_kt)
+        spd = self.table_speeds_kt
+        if n < 1 or any(b <= a for a, b in zip(spd, spd[1:], strict=False)):
+            raise ValueError("table_speeds_kt must be strictly increasing")
+        if self.table_speeds_kt[0] != 0.0:
+            raise ValueError("table_speeds_kt must start at hover (0 kt)")
+        for name in DERIVATIVE_NAMES:
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name} needs {n} values, one per table speed")
+        if self.mass_kg <= 0 or min(self.actuator_lag_s) <= 0:
+            raise ValueError("mass and actuator lags must be positive")
+
+
+def generic_helicopter() -> HelicopterParams:
+    """The default vehicle (`vehicle.model = "generic"`): the AH-1S-based model above."""
+    return HelicopterParams()
+
+
+VEHICLE_MODELS = {"generic": generic_helicopter}
+
+
+# ---------------------------------------------------------------------------------------------
+# The packed parameter array read by the compiled plant
+# ---------------------------------------------------------------------------------------------
+P_MASS = 0
+P_G = 1
+P_RHO = 2
+P_I = 3  # 9 entries: the inertia tensor, row-major
+P_IINV = 12  # 9 entries: its inverse
+P_TAU_T = 21
+P_TAU_F = 22
+P_COLL_GAIN = 23
+P_COLL_BIAS = 24
+P_LONG_GAIN = 25
+P_LAT_GAIN = 26
+P_PED_GAIN = 27
+P_TR_BIAS = 28
+P_ACT_TAU = 29  # 4
+P_ACT_MIN = 33  # 4
+P_ACT_MAX = 37  # 4
+P_Z_COLL = 41
+P_Y_TR = 42
+P_L_LAT = 43
+P_L_TR = 44
+P_L_COLL = 45
+P_M_LONG = 46
+P_M_COLL = 47
+P_M_TR = 48
+P_N_COLL = 49
+P_N_TR = 50
+P_N_LAT = 51
+P_TH0_REF = 52
+P_THTR_REF = 53
+P_TH0_ZERO = 54
+P_FX = 55
+P_FY = 56
+P_FZ = 57
+P_SCAS_ON = 58
+P_SCAS_PITCH_ATT = 59
+P_SCAS_PITCH_RATE = 60
+P_SCAS_ROLL_ATT = 61
+P_SCAS_ROLL_RATE = 62
+P_SCAS_YAW_RATE = 63
+P_SCAS_AUTH = 64
+P_SCAS_PHI_REF = 65
+P_SCAS_THETA_REF = 66
+P_ZU_FADE = 67
+P_NSPD = 68  # number of table speeds n
+P_TABLE = 69  # n speeds (m/s), then for each DERIVATIVE_NAMES row its n values
+N_DERIV = len(DERIVATIVE_NAMES)
+# Row indices into the table block (D_XU = 0, ...), for the compiled code.
+D_XU, D_XW, D_ZU, D_ZW, D_MU, D_MW, D_MQ, D_MP = range(8)
+D_YV, D_LV, D_LP, D_LQ, D_NV, D_NP, D_NR = range(8, 15)
+
+
+@lru_cache(maxsize=64)
+def pack(params: HelicopterParams) -> np.ndarray:
+    """The flat float64 parameter array of ``params`` (cached; treat it as read-only)."""
+    n = len(params.table_speeds_kt)
+    P = np.zeros(P_TABLE + n * (1 + N_DERIV))
+    P[P_MASS] = params.mass_kg
+    P[P_G] = params.g_mps2
+    P[P_RHO] = params.rho_kg_m3
+    inertia = params.inertia_B
+    P[P_I : P_I + 9] = inertia.ravel()
+    P[P_IINV : P_IINV + 9] = np.linalg.inv(inertia).ravel()
+    P[P_TAU_T] = params.thrust_lag_s
+    P[P_TAU_F] = params.flapping_lag_s
+    P[P_COLL_GAIN] = params.coll_gain_rad
+    P[P_COLL_BIAS] = params.coll_bias_rad
+    P[P_LONG_GAIN] = params.long_gain_rad
+    P[P_LAT_GAIN] = params.lat_gain_rad
+    P[P_PED_GAIN] = params.ped_gain_rad
+    P[P_TR_BIAS] = params.tr_bias_rad
+    P[P_ACT_TAU : P_ACT_TAU + 4] = params.actuator_lag_s
+    P[P_ACT_MIN : P_ACT_MIN + 4] = params.actuator_min
+    P[P_ACT_MAX : P_ACT_MAX + 4] = params.actuator_max
+    P[P_Z_COLL] = params.Z_coll
+    P[P_Y_TR] = params.Y_tr
+    P[P_L_LAT] = params.L_lat
+    P[P_L_TR] = params.L_tr
+    P[P_L_COLL] = params.L_coll
+    P[P_M_LONG] = params.M_long
+    P[P_M_COLL] = params.M_coll
+    P[P_M_TR] = params.M_tr
+    P[P_N_COLL] = params.N_coll
+    P[P_N_TR] = params.N_tr
+    P[P_N_LAT] = params.N_lat
+    P[P_TH0_REF] = params.theta0_ref_rad
+    P[P_THTR_REF] = params.theta_tr_ref_rad
+    P[P_TH0_ZERO] = params.theta0_zero_thrust_rad
+    P[P_FX] = params.f_x_m2
+    P[P_FY] = params.f_y_m2
+    P[P_FZ] = params.f_z_m2
+    P[P_SCAS_ON] = 1.0 if params.scas_enabled else 0.0
+    P[P_SCAS_PITCH_ATT] = params.scas_pitch_att
+    P[P_SCAS_PITCH_RATE] = params.scas_pitch_rate
+    P[P_SCAS_ROLL_ATT] = params.scas_roll_att
+    P[P_SCAS_ROLL_RATE] = params.scas_roll_rate
+    P[P_SCAS_YAW_RATE] = params.scas_yaw_rate
+    P[P_SCAS_AUTH] = params.scas_authority
+    phi_ref, theta_ref = params.scas_references()
+    P[P_SCAS_PHI_REF] = phi_ref
+    P[P_SCAS_THETA_REF] = theta_ref
+    P[P_ZU_FADE] = params.zu_fade_kt * KT_TO_MPS
+    P[P_NSPD] = n
+    P[P_TABLE : P_TABLE + n] = np.asarray(params.table_speeds_kt) * KT_TO_MPS
+    for i, name in enumerate(DERIVATIVE_NAMES):
+        start = P_TABLE + n * (1 + i)
+        P[start : start + n] = getattr(params, name)
+    P.setflags(write=False)
+    return P
+
+
+def packed_field_names() -> list[str]:
+    """The dataclass's field names (for schema builders that validate `[vehicle]` keys)."""
+    return [f.name for f in fields(HelicopterParams)]
