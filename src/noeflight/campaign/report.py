@@ -1,0 +1,125 @@
+"""The campaign summary: a rich table, ``summary.md`` and one PNG per swept key."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+from noeflight.campaign.stats import GroupStats, Rate
+
+SUMMARY_MD = "summary.md"
+PLOT_PREFIX = "plot_"
+HEADERS = (
+    "case",
+    "flights",
+    "failed",
+    "reached",
+    "collided",
+    "climbed over",
+    "min clearance (min / mean) m",
+    "AGL mean / max m",
+)
+
+
+def _pct(x: float) -> str:
+    return "-" if math.isnan(x) else f"{100 * x:.0f}%"
+
+
+def fmt_rate(r: Rate) -> str:
+    """``"85% [64%, 95%]"``: the rate and its 95 % Wilson interval."""
+    if r.n == 0:
+        return "-"
+    lo, hi = r.interval
+    return f"{_pct(r.p)} [{_pct(lo)}, {_pct(hi)}]"
+
+
+def _m(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.1f}"
+
+
+def row_cells(g: GroupStats) -> list[str]:
+    return [
+        g.label,
+        str(g.flights),
+        str(g.failed),
+        fmt_rate(g.reached),
+        fmt_rate(g.collided),
+        fmt_rate(g.contour),
+        f"{_m(g.min_clearance_min_m)} / {_m(g.min_clearance_mean_m)}",
+        f"{_m(g.mean_agl_m)} / {_m(g.max_agl_m)}",
+    ]
+
+
+def rich_table(stats: list[GroupStats], title: str):
+    from rich.table import Table
+
+    t = Table(title=title)
+    for h in HEADERS:
+        t.add_column(h, justify="left" if h == "case" else "right")
+    for g in stats:
+        t.add_row(*row_cells(g))
+    return t
+
+
+def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1) -> str:
+    lines = [f"{'#' * level} {title}", ""]
+    if note:
+        lines += [note, ""]
+    lines.append("| " + " | ".join(HEADERS) + " |")
+    lines.append("| " + " | ".join("---" for _ in HEADERS) + " |")
+    for g in stats:
+        cells = [c.replace("|", "\\|") for c in row_cells(g)]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Rates over the flights that finished, with 95 % Wilson score intervals. "
+        "Climbed over: the flight switched to contour flight at least once.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def plot_name(key: str) -> str:
+    return PLOT_PREFIX + re.sub(r"[^A-Za-z0-9_]+", "_", key).strip("_") + ".png"
+
+
+def plot_against(key: str, stats: list[GroupStats], path: Path) -> Path:
+    """Rates (with Wilson intervals) and clearance against one swept key's values."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    values = [g.values[0][1] for g in stats]
+    numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    x = np.array(values, dtype=float) if numeric else np.arange(len(values), dtype=float)
+    fig, (ax_r, ax_c) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+    series = (("reached", "tab:green"), ("collided", "tab:red"), ("contour", "tab:orange"))
+    for name, colour in series:
+        rates = [getattr(g, name) for g in stats]
+        p = np.array([r.p for r in rates])
+        lo = np.array([r.interval[0] for r in rates])
+        hi = np.array([r.interval[1] for r in rates])
+        label = "climbed over" if name == "contour" else name
+        ax_r.errorbar(x, p, yerr=[p - lo, hi - p], marker="o", capsize=4, color=colour, label=label)
+    ax_r.set_ylim(-0.03, 1.03)
+    ax_r.set_ylabel("rate (95 % Wilson)")
+    ax_r.legend(loc="best")
+    ax_r.grid(alpha=0.3)
+    mean_c = np.array([g.min_clearance_mean_m for g in stats])
+    min_c = np.array([g.min_clearance_min_m for g in stats])
+    ax_c.plot(x, mean_c, marker="o", label="min clearance, mean over flights")
+    ax_c.plot(x, min_c, marker="v", label="min clearance, worst flight")
+    ax_c.axhline(0.0, color="k", lw=0.8)
+    ax_c.set_ylabel("clearance (m)")
+    ax_c.set_xlabel(key)
+    ax_c.legend(loc="best")
+    ax_c.grid(alpha=0.3)
+    if not numeric:
+        ax_c.set_xticks(x, [str(v) for v in values])
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,123 @@
+"""Per-case statistics of a campaign: outcome rates with Wilson intervals, clearance, AGL.
+
+Rates are over the flights that finished (status ``ok``); failed flights are counted apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from noeflight.campaign.rows import STATUS_OK
+
+# Two-sided 95 % standard-normal quantile, Phi^-1(0.975) (scipy.stats.norm.ppf(0.975)).
+Z_95 = 1.959963984540054
+
+
+def wilson_interval(k: int, n: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval for k successes in n trials (E. B. Wilson, JASA 22, 1927).
+
+    centre = (p + z^2/2n) / (1 + z^2/n), half-width = z/(1 + z^2/n) sqrt(p(1-p)/n + z^2/4n^2).
+    (nan, nan) when n == 0. Unlike the normal approximation it stays inside [0, 1] and is
+    not degenerate at k = 0 or k = n, which small campaigns hit often.
+    """
+    if n <= 0:
+        return (math.nan, math.nan)
+    if not 0 <= k <= n:
+        raise ValueError(f"need 0 <= k <= n, got k={k}, n={n}")
+    p = k / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n))
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class Rate:
+    k: int
+    n: int
+
+    @property
+    def p(self) -> float:
+        return self.k / self.n if self.n else math.nan
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        return wilson_interval(self.k, self.n)
+
+
+@dataclass(frozen=True)
+class GroupStats:
+    """Statistics of a group of flights (one case, or all flights with one swept value)."""
+
+    label: str
+    values: tuple[tuple[str, object], ...]
+    flights: int  # all rows, failed ones included
+    failed: int
+    reached: Rate
+    collided: Rate
+    contour: Rate  # climbed over: at least one `contour` decision in the flight
+    min_clearance_min_m: float  # the smallest clearance of any flight
+    min_clearance_mean_m: float  # the mean over flights of each flight's smallest clearance
+    mean_agl_m: float  # the mean over flights of each flight's mean height above ground
+    max_agl_m: float  # the largest height above ground of any flight
+
+
+def _col(rows: list[dict], name: str) -> np.ndarray:
+    return np.array([float(r[name]) if r.get(name) is not None else np.nan for r in rows])
+
+
+def _nanstat(fn, a: np.ndarray) -> float:
+    a = a[np.isfinite(a)]
+    return float(fn(a)) if a.size else math.nan
+
+
+def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
+    ok = [r for r in rows if r.get("status") == STATUS_OK]
+    n = len(ok)
+    reached = sum(1 for r in ok if r.get("outcome") == "reached")
+    collided = sum(1 for r in ok if bool(r.get("collided")))
+    contour = sum(1 for r in ok if (r.get("counts_contour") or 0) > 0)
+    clear = _col(ok, "min_clearance_m")
+    return GroupStats(
+        label=label,
+        values=tuple(values),
+        flights=len(rows),
+        failed=len(rows) - n,
+        reached=Rate(reached, n),
+        collided=Rate(collided, n),
+        contour=Rate(contour, n),
+        min_clearance_min_m=_nanstat(np.min, clear),
+        min_clearance_mean_m=_nanstat(np.mean, clear),
+        mean_agl_m=_nanstat(np.mean, _col(ok, "mean_agl_m")),
+        max_agl_m=_nanstat(np.max, _col(ok, "max_agl_m")),
+    )
+
+
+def case_stats(rows: list[dict]) -> list[GroupStats]:
+    """One GroupStats per case, in case order. ``values`` are the case's swept values."""
+    by_case: dict[int, list[dict]] = {}
+    for r in rows:
+        by_case.setdefault(int(r["case"]), []).append(r)
+    out = []
+    for c in sorted(by_case):
+        rs = by_case[c]
+        out.append(group_stats(str(rs[0]["case_label"]), (("case", c),), rs))
+    return out
+
+
+def marginal_stats(rows: list[dict], key: str) -> list[GroupStats]:
+    """Flights grouped by one swept key's value (pooled over the other keys), sorted by value."""
+    groups: dict[object, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(r.get(key), []).append(r)
+
+    def order(v):
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            return (0, v, "")
+        return (1, 0, str(v))
+
+    return [group_stats(f"{key}={v}", ((key, v),), groups[v]) for v in sorted(groups, key=order)]
