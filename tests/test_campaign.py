@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from noeflight.campaign.rows import ROWS_DIR, combine, flatten, flight_id
-from noeflight.campaign.runner import plan, run_campaign
+from noeflight.campaign.runner import plan, run_campaign, scenario_base_seed
 from noeflight.campaign.spec import load_spec
 from noeflight.campaign.standin import (
     STANDIN_BASE_SEED,
@@ -70,7 +70,7 @@ def test_spec_cases_are_the_product_in_order(tmp_path):
         (("flight.speed_kt", 20), ("guidance.law", "paper")),
         (("flight.speed_kt", 20), ("guidance.law", "contour-only")),
     ]
-    assert cases[1].overrides == ("flight.speed_kt=10", "guidance.law=contour-only")
+    assert cases[1].overrides == ("flight.speed_kt=10", 'guidance.law="contour-only"')
     assert cases[0].source == "fig6"
 
 
@@ -183,7 +183,7 @@ def test_rows_hold_the_summary_of_each_flight(tmp_path):
     assert (r["case"], r["flight"], r["seed"]) == (1, 1, STANDIN_BASE_SEED + 1)
     assert (r["flight.speed_kt"], r["guidance.law"]) == (10, "contour-only")
     expect = standin_summary(
-        "fig6", ("flight.speed_kt=10", "guidance.law=contour-only"), STANDIN_BASE_SEED + 1
+        "fig6", ("flight.speed_kt=10", 'guidance.law="contour-only"'), STANDIN_BASE_SEED + 1
     )
     assert r["outcome"] == expect["outcome"]
     assert r["min_clearance_m"] == expect["min_clearance_m"]
@@ -199,7 +199,7 @@ def test_rows_hold_the_summary_of_each_flight(tmp_path):
 
 
 def expect_overrides(r):
-    return (f"flight.speed_kt={r['flight.speed_kt']}", f"guidance.law={r['guidance.law']}")
+    return (f"flight.speed_kt={r['flight.speed_kt']}", f'guidance.law="{r["guidance.law"]}"')
 
 
 def test_a_failing_flight_is_recorded_and_the_others_finish(tmp_path):
@@ -369,3 +369,15 @@ def test_case_stats_count_outcomes_and_contour():
     assert g.min_clearance_min_m == -1.0
     assert g.min_clearance_mean_m == pytest.approx(5.0 / 3.0)
     assert g.max_agl_m == 14.0
+
+
+def test_the_real_loader_validates_every_case_before_anything_flies(tmp_path):
+    text = 'base = "demo"\n[sweep]\n"flight.speed_kt" = [10, -5]\n"guidance.law" = ["nope"]\n'
+    p = write_spec(tmp_path, text)
+    with pytest.raises(ScenarioError) as ei:
+        run(p, tmp_path / "out", resolver=scenario_base_seed)
+    probs = ei.value.problems
+    assert len(probs) == 3, probs
+    assert probs[0].startswith('spec.toml: case 0 (flight.speed_kt=10 guidance.law=nope): demo')
+    assert "guidance.law" in probs[0]
+    assert sum("flight.speed_kt: must be greater than 0" in line for line in probs) == 1

@@ -26,7 +26,7 @@ from pathlib import Path
 from noeflight.scenario.errors import ScenarioError
 
 # A key in the --set syntax: dotted names, each optionally indexed, e.g. region[0].count.
-_SET_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])?(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])?)*$")
+_SET_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
 _KNOWN_KEYS = ("name", "description", "base", "files", "flights_per_case", "sweep")
 DEFAULT_FLIGHTS_PER_CASE = 1  # a spec without flights_per_case flies each case once
 FILE_KEY = "file"  # the column (and case value) that names the scenario file of a files spec
@@ -35,8 +35,9 @@ FILE_KEY = "file"  # the column (and case value) that names the scenario file of
 def format_override(key: str, value: object) -> str:
     """``KEY=VALUE`` exactly as a user would write it after ``--set``.
 
-    Numbers and booleans in TOML spelling; strings bare (``guidance.law=paper``), the way
-    ``--set`` takes them on the command line.
+    The value in TOML spelling, which ``--set`` parses first (scenario/load.py,
+    ``parse_value``); strings are quoted (``guidance.law="paper"``) so that a string such as
+    ``"10"`` stays a string.
     """
     if isinstance(value, bool):
         text = "true" if value else "false"
@@ -45,7 +46,7 @@ def format_override(key: str, value: object) -> str:
     elif isinstance(value, float):
         text = repr(value)
     else:
-        text = str(value)
+        text = json.dumps(str(value))  # a JSON string is a valid TOML basic string
     return f"{key}={text}"
 
 
