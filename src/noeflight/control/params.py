@@ -24,3 +24,13 @@ class AutopilotParams:
     # Fast-time-scale controller: second-order attitude error dynamics
     fast_omega_rad_s: float = 4.0
     fast_zeta: float = 0.9
+    # Aerodynamic force inverse: below blend_lo the attitude is solved in the heading frame
+    # (wind axes are undefined at zero airspeed), above blend_hi in the wind frame, smoothly
+    # in between (horizontal speed). Chosen: at 1.5 m/s a 0.5 m/s^2 side acceleration turns
+    # the velocity at 0.33 rad/s, which the heading could still follow; 4 m/s (~8 kt) is
+    # well under the paper's 15 kt NOE speed, so forward flight is always in wind axes.
+    blend_lo_mps: float = 1.5
+    blend_hi_mps: float = 4.0
+    # Hover-turn: the commanded heading (PathCommand.heading_rad) is approached at this rate
+    # so that the yaw channel (about 3.7 rad/s^2 per unit pedal) is not saturated.
+    hover_turn_rate_deg_s: float = 20.0
