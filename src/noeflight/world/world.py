@@ -1,0 +1,269 @@
+"""The true world: terrain, coarse prior, obstacles and the Embree scene (Sec. III).
+
+The paper renders polygons with graphics hardware and reads the depth buffer (Sec. III.B);
+here the same polygons go to Embree (``embreex``), built once per world. Clearance and
+collision use the exact analytic shapes instead (:mod:`noeflight.world.clearance`).
+
+Coordinates: W is north-east-down (z down); every height answered here is up (-z).
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from embreex import rtcore_scene as _rtcs
+from embreex.mesh_construction import TriangleMesh
+from numba import njit
+
+from noeflight.world import clearance as C
+from noeflight.world.obstacles import Solid
+from noeflight.world.prims import PRIM_WIDTH, prim_top
+from noeflight.world.terrain import GridTerrain, Terrain, sample_prior, terrain_eval
+
+# Terrain triangulation: the largest height error allowed between the triangles and the
+# analytic terrain (m). A tenth of a metre is far below the database's 2 m cells and the
+# guidance's 3 m safety margin; the error actually obtained is measured at build time.
+TERRAIN_MESH_TOL_M = 0.10
+# Spacing limits (m) of the terrain triangles: 1 m at the finest (cost), 4 m at the
+# coarsest (the brief's 2-4 m; a 128 x 128 frame at 250 m sees ~ 3.4 m between rays).
+TERRAIN_SPACING_MIN_M = 1.0
+TERRAIN_SPACING_MAX_M = 4.0
+# Culling grid for clearance and surface queries: cells a bit larger than a tree crown, so
+# that a query touches a handful of cells and a cell holds a handful of primitives.
+CULL_CELL_M = 10.0
+DEFAULT_PRIOR_POSTING_M = 30.0  # scenario default of terrain.prior_posting_m
+
+
+def terrain_spacing(terrain: Terrain) -> float:
+    """Largest triangle spacing whose interpolation error is within TERRAIN_MESH_TOL_M.
+
+    For a triangle of the grid split (legs s), the linear interpolant's error is at most
+    kappa r^2 / 2 with r = s / sqrt(2) the circumradius and kappa a bound on |h''|:
+    s = sqrt(4 tol / kappa), clamped to [MIN, MAX]. A DEM is also never meshed coarser than
+    its own posting.
+    """
+    kappa = terrain.curvature_bound()
+    s = TERRAIN_SPACING_MAX_M if kappa <= 0 else math.sqrt(4.0 * TERRAIN_MESH_TOL_M / kappa)
+    if isinstance(terrain, GridTerrain):
+        s = min(s, terrain.dn, terrain.de)
+    return float(min(TERRAIN_SPACING_MAX_M, max(TERRAIN_SPACING_MIN_M, s)))
+
+
+@njit(cache=True)
+def _grid_error(kind, fp, waves, grid, n, e, z):
+    """Largest |mesh - terrain| at the triangles' centroids and the diagonal midpoints."""
+    worst = 0.0
+    for i in range(n.shape[0] - 1):
+        for j in range(e.shape[0] - 1):
+            z00, z10, z01, z11 = z[i, j], z[i + 1, j], z[i, j + 1], z[i + 1, j + 1]
+            # triangles (00, 10, 11) and (00, 11, 01)
+            for k in range(3):
+                if k == 0:
+                    pn = (2 * n[i] + 2 * n[i + 1]) / 4.0
+                    pe = (2 * e[j] + 2 * e[j + 1]) / 4.0
+                    zm = 0.5 * (z00 + z11)
+                elif k == 1:
+                    pn = (n[i] + 2 * n[i + 1]) / 3.0
+                    pe = (2 * e[j] + e[j + 1]) / 3.0
+                    zm = (z00 + z10 + z11) / 3.0
+                else:
+                    pn = (2 * n[i] + n[i + 1]) / 3.0
+                    pe = (e[j] + 2 * e[j + 1]) / 3.0
+                    zm = (z00 + z11 + z01) / 3.0
+                h, _, _ = terrain_eval(kind, fp, waves, grid, pn, pe)
+                err = abs(h - zm)
+                if err > worst:
+                    worst = err
+    return worst
+
+
+@njit(cache=True)
+def _surface_many(n, e, kind, fp, waves, grid, prims, cell_start, cell_items, gp, out):
+    nn = int(gp[3])
+    ne = int(gp[4])
+    for q in range(n.shape[0]):
+        h, _, _ = terrain_eval(kind, fp, waves, grid, n[q], e[q])
+        i = min(max(int(math.floor((n[q] - gp[0]) / gp[2])), 0), nn - 1)
+        j = min(max(int(math.floor((e[q] - gp[1]) / gp[2])), 0), ne - 1)
+        c = i * ne + j
+        for k in range(cell_start[c], cell_start[c + 1]):
+            t = prim_top(prims[cell_items[k]], n[q], e[q])
+            if t > h:
+                h = t
+        out[q] = h
+
+
+class World:
+    """Terrain + prior + obstacles + the Embree scene; built once.
+
+    ``extent`` = (n_min, n_max, e_min, e_max) in metres: the terrain is triangulated over it
+    (the sensor sees no ground outside), the prior covers it.
+    """
+
+    def __init__(
+        self,
+        terrain: Terrain,
+        objects: list[Solid],
+        extent: tuple[float, float, float, float],
+        prior_posting_m: float = DEFAULT_PRIOR_POSTING_M,
+        terrain_spacing_m: float | None = None,
+    ):
+        self.terrain = terrain
+        self.objects = list(objects)
+        self.extent = tuple(float(v) for v in extent)
+        self.prior = sample_prior(terrain, self.extent, prior_posting_m)
+        self._trepr = terrain.repr()
+        # all primitives, and which object each belongs to
+        if self.objects:
+            self.prims = np.ascontiguousarray(np.concatenate([o.prims for o in self.objects]))
+            self.prim_object = np.concatenate(
+                [np.full(len(o.prims), k) for k, o in enumerate(self.objects)]
+            )
+        else:
+            self.prims = np.zeros((0, PRIM_WIDTH))
+            self.prim_object = np.zeros(0, dtype=int)
+        self._boxes, self._cell_start, self._cell_items, self._gp = C.build_cull_grid(
+            self.prims, self.extent, CULL_CELL_M
+        )
+        self._build_scene(terrain_spacing_m)
+        self._pool: ThreadPoolExecutor | None = None
+
+    # ------------------------------------------------------------------ scene
+    def _build_scene(self, spacing: float | None) -> None:
+        s = terrain_spacing(self.terrain) if spacing is None else float(spacing)
+        n_min, n_max, e_min, e_max = self.extent
+        ni = max(2, math.ceil((n_max - n_min) / s) + 1)
+        nj = max(2, math.ceil((e_max - e_min) / s) + 1)
+        n = n_min + s * np.arange(ni)
+        e = e_min + s * np.arange(nj)
+        nn, ee = np.meshgrid(n, e, indexing="ij")
+        z = self.terrain.height(nn, ee)
+        r = self._trepr
+        self.terrain_spacing_m = s
+        self.terrain_mesh_error_m = float(_grid_error(r.kind, r.fp, r.waves, r.grid, n, e, z))
+        verts = np.stack([nn.ravel(), ee.ravel(), -z.ravel()], 1)
+        idx = np.arange(ni * nj).reshape(ni, nj)
+        a = idx[:-1, :-1].ravel()
+        b = idx[1:, :-1].ravel()
+        c = idx[1:, 1:].ravel()
+        d = idx[:-1, 1:].ravel()
+        tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+        vs, ts, off = [verts], [tris], len(verts)
+        for o in self.objects:
+            v, t = o.mesh()
+            vs.append(v)
+            ts.append(t + off)
+            off += len(v)
+        self._verts = np.ascontiguousarray(np.concatenate(vs), dtype=np.float32)
+        self._tris = np.ascontiguousarray(np.concatenate(ts), dtype=np.int32)
+        self.n_terrain_triangles = len(tris)
+        self.n_triangles = len(self._tris)
+        self.scene = _rtcs.EmbreeScene()
+        self._mesh = TriangleMesh(self.scene, self._verts, self._tris)
+        # commit now (embreex commits on the first run): one dummy ray
+        self.scene.run(
+            np.zeros((1, 3), np.float32),
+            np.array([[0, 0, 1]], np.float32),
+            dists=np.zeros(1, np.float32),
+            query="DISTANCE",
+        )
+
+    @property
+    def mesh(self) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices float32 (V, 3) W, triangles int32 (T, 3)) as given to Embree."""
+        return self._verts, self._tris
+
+    # ------------------------------------------------------------------ rays
+    def cast_rays(
+        self,
+        origins_W: np.ndarray,
+        dirs_W: np.ndarray,
+        threads: int = 1,
+        max_range_m: float = np.inf,
+    ) -> np.ndarray:
+        """Distance (float32, m) along each unit ray to the first hit; inf when none within
+        ``max_range_m``. origins_W, dirs_W: (N, 3) float32 (other dtypes are converted).
+        ``threads`` > 1 splits the batch over that many threads (Embree releases the GIL)."""
+        o = np.asarray(origins_W, dtype=np.float32)
+        d = np.asarray(dirs_W, dtype=np.float32)
+        n = len(o)
+        out = np.full(n, max_range_m, dtype=np.float32)
+        if threads <= 1 or n < 2 * threads:
+            self.scene.run(o, d, dists=out, query="DISTANCE")
+        else:
+            if self._pool is None or self._pool._max_workers != threads - 1:
+                self._pool = ThreadPoolExecutor(max_workers=threads - 1)
+            bounds = np.linspace(0, n, threads + 1).astype(int)
+            futs = [
+                self._pool.submit(self._run_chunk, o, d, out, bounds[k], bounds[k + 1])
+                for k in range(1, threads)
+            ]
+            self._run_chunk(o, d, out, bounds[0], bounds[1])
+            for f in futs:
+                f.result()
+        if np.isfinite(max_range_m):
+            out[out >= np.float32(max_range_m)] = np.inf
+        return out
+
+    def _run_chunk(self, o, d, out, i0, i1):
+        self.scene.run(o[i0:i1], d[i0:i1], dists=out[i0:i1], query="DISTANCE")
+
+    # ------------------------------------------------------------------ heights
+    def ground_height(self, n, e) -> np.ndarray:
+        """The analytic terrain height (m, up)."""
+        return self.terrain.height(n, e)
+
+    def surface_height(self, n, e) -> np.ndarray:
+        """The true highest surface (m, up): max of the terrain and every object's top."""
+        n_arr, e_arr = np.broadcast_arrays(np.asarray(n, dtype=float), np.asarray(e, dtype=float))
+        nf = np.ascontiguousarray(n_arr, dtype=float).ravel()
+        ef = np.ascontiguousarray(e_arr, dtype=float).ravel()
+        out = np.empty(nf.size)
+        r = self._trepr
+        _surface_many(
+            nf,
+            ef,
+            r.kind,
+            r.fp,
+            r.waves,
+            r.grid,
+            self.prims,
+            self._cell_start,
+            self._cell_items,
+            self._gp,
+            out,
+        )
+        return out.reshape(n_arr.shape)
+
+    # ------------------------------------------------------------------ clearance
+    def clearance(self, p_W, R_WB, body) -> float:
+        """Smallest distance (m) between the body (rotor disc, fuselage capsule) at pose
+        (p_W, R_WB) and the true world (terrain, every object), from the exact shapes.
+        Zero or negative means contact."""
+        cores, radii = C.body_cores(p_W, R_WB, body)
+        r = self._trepr
+        return float(
+            C.world_clearance(
+                cores,
+                radii,
+                r.kind,
+                r.fp,
+                r.waves,
+                r.grid,
+                self.prims,
+                self._boxes,
+                self._cell_start,
+                self._cell_items,
+                self._gp,
+            )
+        )
+
+    def collided(self, p_W, R_WB, body) -> bool:
+        return self.clearance(p_W, R_WB, body) <= 0.0
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
