@@ -282,3 +282,154 @@ def test_height_at_inside_and_outside():
     assert h[0, 0] == 42.0 and h[0, 1] == 42.0
     np.testing.assert_array_equal(h[1], prior(n[1], e[1]))
     assert float(db.height_at(n0 + 1.0, e0 + 1.0)) == float(db.heights[0, 0])
+
+
+# ------------------------------------------------------------------ flight over a known world
+def _hills(n, e):
+    return 3.0 * np.sin(2 * np.pi * n / 230.0) * np.cos(2 * np.pi * e / 290.0) + 0.01 * n
+
+
+class KnownWorld:
+    """Terrain mesh + boxes (houses) + cones (trees), with the exact max of the true surface
+    over a rectangle (analytic for the objects) and the ground's min over it."""
+
+    POSTING = 4.0  # the terrain mesh: the hills' curvature makes it differ by < 5 mm
+    EDGE = 1e-3  # float32 rounding of a point on a cell edge (coordinates < 1000 m: 6e-5 m)
+
+    def __init__(self):
+        from noeflight.sensing.testing import (
+            TriangleScene,
+            box_triangles,
+            cone_triangles,
+            heightfield_triangles,
+        )
+
+        # (north, east, half_n, half_e, height above ground): off the path (east = 0).
+        self.boxes = [(60.0, 18.0, 5.0, 4.0, 6.0), (170.0, -22.0, 6.0, 3.0, 4.5)]
+        # (north, east, crown radius, crown base and top above ground)
+        self.cones = [
+            (90.0, -14.0, 3.0, 2.0, 12.0),
+            (130.0, 16.0, 2.5, 2.0, 9.0),
+            (240.0, 12.0, 3.5, 2.0, 14.0),
+            (255.0, -15.0, 3.0, 2.0, 11.0),
+        ]
+        tris = [heightfield_triangles(_hills, (-500.0, 800.0), (-450.0, 450.0), self.POSTING)]
+        for n, e, hn, he, h in self.boxes:
+            g = float(_hills(n, e))
+            tris.append(box_triangles((n, e), (hn, he), g - 1.0, g + h))
+        for n, e, r, b, t in self.cones:
+            g = float(_hills(n, e))
+            tris.append(cone_triangles((n, e), r, g + b, g + t, sides=16))
+            tris.append(box_triangles((n, e), (0.25, 0.25), g - 1.0, g + b))
+        self.scene = TriangleScene(np.concatenate(tris))
+        # The prior: the hills sampled at 30 m, bilinear (objects absent, like DMA data).
+        self.prior = BilinearPrior()
+        k = np.arange(self.prior.z.shape[0]) * self.prior.posting + self.prior.x0
+        self.prior.z = _hills(k[:, None], k[None, :])
+
+    def cast_rays(self, o, d, threads=1):
+        return self.scene.cast_rays(o, d, threads=threads)
+
+    def _terrain_samples(self, n_lo, e_lo, size, k=9):
+        t = np.linspace(0.0, size, k)
+        return _hills(n_lo[..., None, None] + t[:, None], e_lo[..., None, None] + t[None, :])
+
+    def ground_min_over_cell(self, n_lo, e_lo, size):
+        return self._terrain_samples(n_lo, e_lo, size).min(axis=(-2, -1))
+
+    def surface_max_over_cell(self, n_lo, e_lo, size):
+        """Max over the cell [n_lo, n_lo + size] x [e_lo, e_lo + size] of the true highest
+        surface (closed, and EDGE wider: a float32 point on a cell edge may bin either way)."""
+        best = self._terrain_samples(n_lo, e_lo, size).max(axis=(-2, -1))
+        eps = self.EDGE
+        for n, e, hn, he, h in self.boxes:
+            hit = (
+                (n_lo - eps < n + hn)
+                & (n_lo + size + eps > n - hn)
+                & (e_lo - eps < e + he)
+                & (e_lo + size + eps > e - he)
+            )
+            best = np.where(hit, np.maximum(best, _hills(n, e) + h), best)
+        for n, e, r, b, t in self.cones:
+            g = _hills(n, e)
+            # The cone is highest at the cell's point nearest its axis.
+            dn = np.clip(n, n_lo, n_lo + size) - n
+            de = np.clip(e, e_lo, e_lo + size) - e
+            rho = np.hypot(dn, de)
+            h_cone = g + t - (t - b) * rho / r
+            best = np.where(rho < r, np.maximum(best, h_cone), best)
+        return best
+
+
+def test_flight_long_scans_match_the_true_highest_surface():
+    """60 s at 15 kt along north, 4 m above the hills, sensor at 10 Hz, passing houses and trees.
+
+    Bound for a seen cell (noise-free sensor): every return is a point of some surface inside
+    the cell, so  min over the cell of the ground <= stored <= max over the cell of the true
+    highest surface. Below the max it misses what no ray touched: the tops hidden from a
+    sensor lower than them, and up to one ray spacing (range x fov / pixels: 0.33 m at 40 m)
+    on an edge; on open terrain the gap is at most the cell's relief.
+    """
+    from noeflight.sensing.params import SensorParams
+    from noeflight.sensing.rangefinder import RangeSensor
+
+    w = KnownWorld()
+    prm = SensorParams()
+    sensor = RangeSensor(prm, w, np.random.default_rng(0))
+    speed = 15 * 1852 / 3600  # 15 kt
+    p0 = np.array([-80.0, 0.0])
+    db = InertialDatabase(w.prior, p0)
+    shifts = []
+    n_frames = int(60 * prm.rate_hz)
+    for k in range(n_frames):
+        ne = p0 + np.array([speed * k / prm.rate_hz, 0.0])
+        h = float(_hills(*ne)) + 4.0
+        # Pitch a few degrees nose-down as in forward flight; heading north.
+        R = quat_to_dcm_321(0.0, np.radians(-3.0), 0.0)
+        shifts += db.recenter(ne)
+        frame = sensor.scan(np.array([ne[0], ne[1], -h]), R)
+        db.fuse(frame.points_W)
+    assert [(s.north_subgrids, s.east_subgrids) for s in shifts] == [(1, 0)] * len(shifts)
+    assert len(shifts) == 4  # -80 m to 383 m: boundaries at 0, 100, 200, 300 m
+
+    n0, e0 = db.origin_ne
+    ii, jj = np.nonzero(db.seen)
+    assert len(ii) > 5000
+    n_lo = n0 + CELL * ii
+    e_lo = e0 + CELL * jj
+    stored = db.heights[ii, jj].astype(float)
+    top = w.surface_max_over_cell(n_lo, e_lo, CELL)
+    low = w.ground_min_over_cell(n_lo, e_lo, CELL)
+    tol = 0.02  # the terrain mesh vs. the analytic hills, and float32
+    assert (stored <= top + tol).all()
+    assert (stored >= low - tol).all()
+    # Open terrain (no object in the cell): within the cell's relief of its highest point,
+    # and mostly much closer (measured: median 0.012 m, 99 % within 0.11 m).
+    relief = top - low
+    open_t = relief < 1.0
+    assert open_t.sum() > 0.9 * len(ii)
+    gap = top[open_t] - stored[open_t]
+    assert (gap <= relief[open_t] + tol).all()
+    assert np.median(gap) < 0.05
+    # Each object's highest stored value: its top, less what the ray spacing can miss.
+    # The sensor (at ~4.3 m) looks up at everything taller: the highest returns are on the
+    # sides, within one ray spacing at the closest range the top was in view.
+    for n, e, hn, he, hh in w.boxes:
+        g = float(_hills(n, e))
+        sel = (np.abs(n_lo + 1 - n) < hn + 1) & (np.abs(e_lo + 1 - e) < he + 1)
+        best = stored[sel].max()
+        assert g + hh - 0.3 <= best <= g + hh + tol, (n, e, best, g + hh)
+    for n, e, r, _b, t in w.cones:
+        g = float(_hills(n, e))
+        sel = np.hypot(n_lo + 1 - n, e_lo + 1 - e) < r + 1.5
+        best = stored[sel].max()
+        assert g + t - 0.5 <= best <= g + t + tol, (n, e, best, g + t)
+    # Unseen cells still hold the prior, seen ones left it (the first return replaced it).
+    prior_now = prior_grid(w.prior, db.origin_ne)
+    np.testing.assert_array_equal(db.heights[~db.seen], prior_now[~db.seen])
+
+
+def quat_to_dcm_321(phi, theta, psi):
+    from noeflight.frames import euler_to_quat, quat_to_dcm
+
+    return quat_to_dcm(euler_to_quat(phi, theta, psi))
