@@ -1,34 +1,76 @@
 """Obstacle-avoidance guidance parameters (Sec. II.A). The one place where their defaults live.
 
 The scenario file's ``[guidance]`` table is validated against these fields (same names).
+docs/guidance.md gives the reasoning behind each default.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-# The guidance laws a scenario may name in [guidance] law: the paper's (Sec. II.A) and the
-# baselines to compare it with. The scenario schema validates `law` against this tuple.
+# The guidance laws a scenario may name. "paper" and "contour-only" are built in
+# noeflight.guidance.guidance; "vfh" is a baseline another module may provide.
 KNOWN_LAWS = ("paper", "contour-only", "vfh")
 
 
 @dataclass(frozen=True)
 class GuidanceParams:
-    law: str = "paper"  # "paper" | baselines as they are added ("contour-only", ...)
+    law: str = "paper"  # one of KNOWN_LAWS
     rate_hz: float = 10.0  # guidance cycle rate
-    # Reference point prediction
-    reference_lookahead_s: float = 4.0  # distance ahead = nominal speed x this
+    # ---- Reference point prediction ----
+    reference_lookahead_s: float = 4.0  # distance ahead = nominal speed x this ("a few seconds")
     far_off_route_m: float = 25.0  # beyond this the reference point leads back to the route
-    # 2D range map
-    range_map_sector_deg: float = 200.0  # full width of the sector about the heading
+    # ---- 2D range map ----
+    # Full circle (retuned from 200 deg): the database holds data all round ("the sector ...
+    # can be wider than the field of view"), and a path that deviates up to max_deviation_deg
+    # from a reference bearing that may lie anywhere needs azimuths up to 90 deg either side
+    # of the path for its corridor check. The per-cell scan costs the same for any sector.
+    range_map_sector_deg: float = 360.0  # full width of the sector about the heading
     range_map_step_deg: float = 1.0  # azimuth discretisation
-    range_map_max_m: float = 150.0  # rays are scanned this far in the database
-    obstacle_rise_m: float = 3.0  # "sufficiently large increase of altitude" (see range_map)
-    # 2D path selection (Fig. 3)
+    range_map_max_m: float = 150.0  # cells are scanned this far (75 cells of 2 m)
+    # "Sufficiently large increase of altitude" (range_map.py, docs/guidance.md): a cell is an
+    # obstacle when it stands more than obstacle_rise_m above the lowest ground on the
+    # obstacle_rise_window_m of its bearing just before it (towards the helicopter).
+    # 3.0 m ~ the paper's 10 ft clearance: a rise smaller than the clearance stays below the
+    # skids while the helicopter follows the lower ground, so terrain following absorbs it.
+    obstacle_rise_m: float = 3.0
+    # 3 m over 10 m is a slope of 0.3, below the 0.39 flight-path slope that max_climb_rate_mps
+    # gives at 15 kt: ground the altitude profile cannot climb at nominal speed is an obstacle,
+    # smooth hills (the "hills" terrain: slopes ~0.2) are not.
+    obstacle_rise_window_m: float = 10.0
+    # ---- 2D path selection (Fig. 3) ----
     safety_margin_m: float = 3.0  # added to the helicopter's half-width for a "clear path"
     max_deviation_deg: float = 75.0  # search envelope about the reference-point bearing
     turning_point_jump_m: float = 15.0  # range discontinuity that makes a turning point
     hover_turn_tolerance_deg: float = 5.0  # "pointing directly at the reference point"
-    # Altitude profile (Fig. 4)
+    # The turning point lies this far past the point where the path is tangent to the
+    # half-width-plus-margin circle about the obstacle edge: it keeps the segment (and
+    # Eq. (1)'s direction) defined as the helicopter reaches the edge; short (about one rotor
+    # diameter and a half) so that the corridor checked is mostly the part that passes the edge.
+    turning_point_extend_m: float = 10.0
+    # A turning point "coincides with the path selected in the previous cycle" when its
+    # obstacle edge (in W) is within this of the previous one: the edge seen from a moving
+    # helicopter wanders by up to about a crown diameter (trees: 4-8 m).
+    turning_point_match_m: float = 10.0
+    # Below this ground speed the ground-track angle is taken as the heading (undefined at hover).
+    ground_track_min_speed_mps: float = 0.5
+    # ---- Safe speed (Sec. II.B, Sec. IV remark 1): v t_r + v^2 / (2 a_dec) <= room - margin ----
+    # a_dec well below A_max tan(phi_max) (7.2 m/s^2) and g tan(phi_max) (5.7 m/s^2, the
+    # hover-thrust limit of Eq. (12)): leaves authority for the altitude loop. With t_r = 1 s the
+    # model stops in 27.5 m from 15 kt, more than the 19 m the first-order velocity loop of
+    # Eq. (3) (tau_v = 2.5 s) needs; at low speed it is short of that by at most 1.7 m
+    # (at 2.25 m/s), which stop_margin_m covers (docs/guidance.md).
+    stop_decel_mps2: float = 1.5
+    stop_reaction_s: float = 1.0  # guidance cycle + the attitude response to begin braking
+    stop_margin_m: float = 5.0  # along-track room kept free at the stop
+    # ---- Altitude profile (Fig. 4) ----
     profile_lookahead_s: float = 5.0  # look-ahead distance = speed x this
-    max_climb_rate_mps: float = 3.0  # maximum altitude rate
+    max_climb_rate_mps: float = 3.0  # maximum altitude rate (climb), Fig. 4
+    max_descent_rate_mps: float = 3.0  # the same limit on the way down (commanded altitude rate)
+    # gamma_d (Eq. (2)) is the slope of the commanded profile over this much flight ahead.
+    gamma_window_s: float = 1.0
+    # Climb-limited speed: the altitude loop of Eq. (4) (k_v = 1.44/s) needs about this long
+    # to reach a commanded climb rate, and an altitude shortfall up to climb_tolerance_m
+    # (a third of the 10 ft clearance) is left to that loop instead of slowing down.
+    climb_response_s: float = 1.0
+    climb_tolerance_m: float = 1.0

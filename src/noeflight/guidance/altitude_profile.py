@@ -1,0 +1,140 @@
+"""Altitude profile generation (Sec. II.A, fourth block of Fig. 2; Fig. 4 a and b).
+
+"The current technique is to command the vehicle to track the terrain altitude plus a preset
+clearance altitude, with a commanded altitude rate sufficiently large to clear everything along
+the selected path (Fig. 4a). The commanded altitude and altitude rate are subject to a
+maximum-altitude-rate constraint applied to the terrain profile defined over a distance
+corresponding to a few seconds of flight over the 2D path. As illustrated in Fig. 4b, the
+commanded altitude is allowed to deviate from the terrain-plus-clearance altitude if the
+look-ahead altitude profile slope exceeds the flight-path angle associated with the maximum
+altitude rate."
+
+Definitions used here:
+- Terrain under the body: at each sample of the path (every half cell, so no cell is skipped)
+  the highest database cell that the rotor disc's footprint (a disc of radius
+  ``body.half_width_m`` about the centre of gravity: the largest horizontal half-extent) touches,
+  exactly (distance from the point to the cell's square <= radius), not the cell under the centre.
+- Required altitude of the lowest point (skids): that terrain + the clearance (10 ft).
+  The centre-of-gravity command adds ``skid_below_cg_m``; r_zd = -(that) (down).
+- Look-ahead: ``speed x profile_lookahead_s`` along the path's bearing from the helicopter,
+  continued straight past the segment's end when the segment is shorter (the helicopter will
+  keep flying; the next cycle has a new segment).
+- Fig. 4b: with tan(gamma_max) = max_climb_rate / speed, the commanded profile is the lowest
+  curve that is >= the required altitude everywhere ahead and climbs no steeper than gamma_max:
+      c(s) = max over s' >= s of ( h_req(s') - (s' - s) tan(gamma_max) ).
+  The command is c(0): the climb starts early enough for what is ahead, and it equals the
+  terrain-plus-clearance wherever the look-ahead slope does not exceed gamma_max.
+- Descents: the commanded altitude goes down no faster than ``max_descent_rate_mps`` per
+  second of guidance time (the maximum-altitude-rate constraint applied on the way down; a
+  climb is never delayed by it). It is never below c(0).
+- gamma_d of Eq. (2): the slope from the command to c(V gamma_window_s), as a climb/descent
+  rate clipped to the maximum rates, divided by V.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+SAMPLES_PER_CELL = 2  # path samples per database cell: no cell is stepped over
+
+
+@dataclass(frozen=True)
+class AltitudeCommand:
+    h_low_cmd_m: float  # commanded altitude (up) of the body's lowest point
+    h_cg_cmd_m: float  # commanded altitude (up) of the centre of gravity
+    r_zd_m: float  # Eq. (4): desired vertical position, down (= -h_cg_cmd_m)
+    gamma_rad: float  # Eq. (2): desired flight-path angle, positive climbing
+    h_required_now_m: float  # terrain + clearance under the body here (lowest point)
+
+
+def footprint_heights(database, pts_ne: np.ndarray, radius_m: float) -> np.ndarray:
+    """Highest database cell touched by a disc of ``radius_m`` about each point, (K,).
+
+    Cells outside the database's grid are clipped to its border (the helicopter stays in the
+    centre subgrid, 300 m from any border, far beyond the look-ahead).
+    """
+    pts = np.asarray(pts_ne, dtype=float).reshape(-1, 2)
+    cell = float(database.cell_m)
+    n0, e0 = database.origin_ne
+    heights = database.heights
+    ni, nj = heights.shape
+    m = int(math.ceil(radius_m / cell)) + 1
+    off = np.arange(-m, m + 1)
+    iq = np.floor((pts[:, 0] - n0) / cell).astype(np.int64)
+    jq = np.floor((pts[:, 1] - e0) / cell).astype(np.int64)
+    ii = iq[:, None, None] + off[None, :, None]  # (K, M, 1)
+    jj = jq[:, None, None] + off[None, None, :]  # (K, 1, M)
+    cn = n0 + (ii + 0.5) * cell
+    ce = e0 + (jj + 0.5) * cell
+    dn = np.maximum(np.abs(pts[:, 0, None, None] - cn) - 0.5 * cell, 0.0)
+    de = np.maximum(np.abs(pts[:, 1, None, None] - ce) - 0.5 * cell, 0.0)
+    touched = dn * dn + de * de <= radius_m * radius_m  # (K, M, M)
+    hh = heights[np.clip(ii, 0, ni - 1), np.clip(jj, 0, nj - 1)].astype(float)
+    return np.where(touched, hh, -np.inf).max(axis=(1, 2))
+
+
+def terrain_along_path(
+    database, p_ne, bearing_rad: float, length_m: float, radius_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(s, h): distances along the path (0 = here) and the footprint terrain there."""
+    ds = float(database.cell_m) / SAMPLES_PER_CELL
+    n = int(math.ceil(max(length_m, 0.0) / ds)) + 1
+    s = np.arange(n) * ds
+    p = np.asarray(p_ne, dtype=float)[:2]
+    pts = p + s[:, None] * np.array([math.cos(bearing_rad), math.sin(bearing_rad)])
+    return s, footprint_heights(database, pts, radius_m)
+
+
+def profile_envelope(s_m: np.ndarray, h_required_m: np.ndarray, tan_gamma_max: float) -> np.ndarray:
+    """Fig. 4b: c(s) = max_{s' >= s} (h_req(s') - (s' - s) tan(gamma_max)), for every sample."""
+    s = np.asarray(s_m, dtype=float)
+    g = np.asarray(h_required_m, dtype=float) - s * tan_gamma_max
+    return np.maximum.accumulate(g[::-1])[::-1] + s * tan_gamma_max
+
+
+def altitude_command(
+    s_m: np.ndarray,
+    h_terrain_m: np.ndarray,
+    speed_mps: float,
+    clearance_m: float,
+    skid_below_cg_m: float,
+    max_climb_rate_mps: float,
+    max_descent_rate_mps: float,
+    lookahead_s: float,
+    gamma_window_s: float,
+    h_low_prev_cmd_m: float | None = None,
+    dt_s: float = 0.0,
+) -> AltitudeCommand:
+    """The commanded altitude and flight-path angle at the helicopter (s = 0), Fig. 4.
+
+    ``s_m``/``h_terrain_m`` from ``terrain_along_path`` (they may reach beyond the look-ahead;
+    only ``s <= speed x lookahead_s`` is used). ``h_low_prev_cmd_m``: last cycle's command of
+    the lowest point, ``dt_s`` the time since (for the descent-rate limit); None at the start.
+    """
+    s = np.asarray(s_m, dtype=float)
+    h_req = np.asarray(h_terrain_m, dtype=float) + clearance_m
+    v = max(float(speed_mps), 0.0)
+    use = s <= v * lookahead_s
+    use[0] = True
+    s, h_req = s[use], h_req[use]
+    if v > 0.0:
+        tan_g = max_climb_rate_mps / v
+        c = profile_envelope(s, h_req, tan_g)
+    else:
+        c = h_req[:1]
+        s = s[:1]
+    h_cmd = float(c[0])
+    if h_low_prev_cmd_m is not None:
+        h_cmd = max(h_cmd, h_low_prev_cmd_m - max_descent_rate_mps * dt_s)
+    gamma = 0.0
+    if v > 0.0 and len(s) > 1:
+        k = min(int(np.searchsorted(s, v * gamma_window_s)), len(s) - 1)
+        k = max(k, 1)
+        rate = (float(c[k]) - h_cmd) / (s[k] / v)
+        rate = min(max(rate, -max_descent_rate_mps), max_climb_rate_mps)
+        gamma = math.atan2(rate, v)
+    h_cg = h_cmd + skid_below_cg_m
+    return AltitudeCommand(h_cmd, h_cg, -h_cg, gamma, float(h_req[0]))

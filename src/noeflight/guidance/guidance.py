@@ -1,0 +1,255 @@
+"""The obstacle-avoidance guidance: the four modules of Fig. 2 run once per guidance cycle.
+
+``Guidance`` (law "paper"): reference point -> 2D range map -> 2D path selection (Fig. 3) ->
+safe speed (Sec. II.B) -> altitude profile (Fig. 4) -> ``PathCommand`` for the autopilot.
+``ContourOnlyGuidance`` (law "contour-only"): the baseline with no lateral avoidance: always the
+straight path to the reference point on the route, climbing over whatever is on it.
+
+Inputs per cycle are plain values: ``p_W`` (3,) NED, ``v_W`` (3,) NED, heading ``psi_rad``, and
+the inertial database (``noeflight.sensing.database.InertialDatabase`` or anything with its
+``heights``/``origin_ne``/``cell_m``). Route, nominal speed, clearance, body and parameters are
+fixed at construction; ``reset()`` forgets the memory (previous selection, route progress,
+last altitude command, last mode).
+
+Events: a change of mode emits one event of that mode's kind; entering hover-turn also emits
+``pilot_alert`` (Sec. II: the automatic system alerts the pilot "of potential blockage"; the
+flight carries on automatically).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from noeflight.control.command import PathCommand
+from noeflight.guidance.altitude_profile import (
+    AltitudeCommand,
+    altitude_command,
+    terrain_along_path,
+)
+from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
+from noeflight.guidance.path_selection import (
+    PathSelector,
+    Selection,
+    corridor_free_length,
+    corridor_is_clear,
+)
+from noeflight.guidance.range_map import RangeMap, compute_range_map
+from noeflight.guidance.reference_point import ReferencePoint, reference_point
+from noeflight.guidance.safe_speed import climb_limited_speed, safe_speed
+from noeflight.vehicle.geometry import BodyShape
+
+EVENT_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour", "pilot_alert")
+
+
+@dataclass(frozen=True)
+class GuidanceOutput:
+    command: PathCommand
+    mode: str  # "direct" | "turn_left" | "turn_right" | "hover_turn" | "contour"
+    reference_ne: tuple[float, float]
+    path_end_ne: tuple[float, float]
+    safe_speed_mps: float  # the speed limit in force (V_d = min(nominal, this))
+    h_cmd_m: float  # commanded centre-of-gravity altitude, up (= -command.r_zd_m)
+    events: tuple[tuple[str, str], ...]  # (kind, detail) of this cycle
+    range_map: RangeMap | None = None  # for logs and plots
+    selection: Selection | None = None
+    reference: ReferencePoint | None = None
+
+
+class _GuidanceBase:
+    def __init__(
+        self,
+        params: GuidanceParams,
+        body: BodyShape,
+        route,
+        speed_mps: float,
+        clearance_m: float,
+    ) -> None:
+        if len(route) < 1:
+            raise ValueError("the route needs at least one waypoint")
+        self.params = params
+        self.body = body
+        self.route = [(float(n), float(e)) for n, e in route]
+        self.speed_mps = float(speed_mps)
+        self.clearance_m = float(clearance_m)
+        self.half_width_m = float(body.half_width_m)
+        self.dt_s = 1.0 / params.rate_hz
+        self.reset()
+
+    def reset(self) -> None:
+        self._progress_m = 0.0
+        self._h_low_prev: float | None = None
+        self._mode: str | None = None
+
+    # ---- shared pieces ----
+    def _reference(self, p_ne) -> ReferencePoint:
+        ref = reference_point(
+            self.route,
+            p_ne,
+            self.speed_mps * self.params.reference_lookahead_s,
+            self.params.far_off_route_m,
+            s_min=self._progress_m,
+        )
+        self._progress_m = max(self._progress_m, ref.progress_m)
+        return ref
+
+    def _ground_track(self, v_W, psi_rad: float) -> tuple[float, float]:
+        vn, ve = float(v_W[0]), float(v_W[1])
+        speed_h = math.hypot(vn, ve)
+        if speed_h >= self.params.ground_track_min_speed_mps:
+            return math.atan2(ve, vn), speed_h
+        return psi_rad, speed_h
+
+    def _profile(
+        self, database, p_ne, h_cg: float, bearing: float, speed_limit: float, speed_h: float
+    ) -> tuple[float, AltitudeCommand]:
+        """Climb-limited V_d and the altitude command along ``bearing`` (Fig. 4)."""
+        P = self.params
+        skid = self.body.skid_below_cg_m
+        reach = max(self.speed_mps, speed_h) * P.profile_lookahead_s
+        s, h_ter = terrain_along_path(database, p_ne, bearing, reach, self.half_width_m)
+        v_climb = climb_limited_speed(
+            s,
+            h_ter + self.clearance_m,
+            h_cg - skid,
+            self.speed_mps,
+            P.max_climb_rate_mps,
+            P.climb_response_s,
+            P.climb_tolerance_m,
+        )
+        v_d = min(speed_limit, v_climb)
+        alt = altitude_command(
+            s,
+            h_ter,
+            max(v_d, speed_h),  # the speed the helicopter may actually fly at meanwhile
+            self.clearance_m,
+            skid,
+            P.max_climb_rate_mps,
+            P.max_descent_rate_mps,
+            P.profile_lookahead_s,
+            P.gamma_window_s,
+            self._h_low_prev,
+            self.dt_s,
+        )
+        self._h_low_prev = alt.h_low_cmd_m
+        return v_d, alt
+
+    def _mode_events(self, mode: str, detail: str) -> tuple[tuple[str, str], ...]:
+        events: list[tuple[str, str]] = []
+        if mode != self._mode:
+            events.append((mode, detail))
+            if mode == "hover_turn":
+                events.append(("pilot_alert", "no clear path: hover-and-turn " + detail))
+        self._mode = mode
+        return tuple(events)
+
+
+class Guidance(_GuidanceBase):
+    """Law "paper": Sec. II.A's four modules and the safe speed of Sec. II.B."""
+
+    def reset(self) -> None:
+        super().reset()
+        if not hasattr(self, "_selector"):
+            self._selector = PathSelector(self.params, self.half_width_m)
+        self._selector.reset()
+
+    def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
+        P = self.params
+        p_ne = (float(p_W[0]), float(p_W[1]))
+        h_cg = -float(p_W[2])
+        chi, speed_h = self._ground_track(v_W, psi_rad)
+        # 1. Reference point prediction
+        ref = self._reference(p_ne)
+        # 2. 2D range map
+        rmap = compute_range_map(database, p_ne, psi_rad, P)
+        # 3. 2D path selection (Fig. 3)
+        sel = self._selector.update(rmap, p_ne, ref.point_ne, psi_rad, chi)
+        w = self.half_width_m + P.safety_margin_m
+        # Safe speed (Sec. II.B): the room ahead along the path, beyond its end.
+        if sel.mode == "hover_turn":
+            limit = 0.0
+        elif sel.mode == "contour":
+            limit = self.speed_mps  # climbing over: the climb-limited speed governs
+        else:
+            room = corridor_free_length(rmap, sel.bearing_rad, w)
+            limit = safe_speed(
+                room, self.speed_mps, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m
+            )
+        # 4. Altitude profile (Fig. 4) along the selected path (hover-turn: along the ground
+        # track, where the helicopter still goes while it stops).
+        bearing = chi if sel.mode == "hover_turn" else sel.bearing_rad
+        v_d, alt = self._profile(database, p_ne, h_cg, bearing, limit, speed_h)
+        if sel.mode == "hover_turn":
+            v_d = 0.0
+            cmd = PathCommand(p_ne, 0.0, 0.0, alt.r_zd_m, heading_rad=sel.bearing_rad)
+        else:
+            cmd = PathCommand(sel.end_ne, v_d, alt.gamma_rad, alt.r_zd_m)
+        ref_bearing = math.atan2(ref.point_ne[1] - p_ne[1], ref.point_ne[0] - p_ne[0])
+        detail = (
+            f"ref bearing {math.degrees(ref_bearing):.1f} deg, path bearing "
+            f"{math.degrees(sel.bearing_rad):.1f} deg, "
+            f"end ({sel.end_ne[0]:.1f}, {sel.end_ne[1]:.1f})"
+        )
+        events = self._mode_events(sel.mode, detail)
+        return GuidanceOutput(
+            command=cmd,
+            mode=sel.mode,
+            reference_ne=ref.point_ne,
+            path_end_ne=sel.end_ne,
+            safe_speed_mps=v_d,
+            h_cmd_m=alt.h_cg_cmd_m,
+            events=events,
+            range_map=rmap,
+            selection=sel,
+            reference=ref,
+        )
+
+
+class ContourOnlyGuidance(_GuidanceBase):
+    """Law "contour-only": straight to the reference point on the route, no lateral avoidance;
+    the altitude profile climbs over everything. Mode "direct" while the straight corridor is
+    clear, "contour" while an obstacle is on it (it is being climbed over)."""
+
+    def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
+        P = self.params
+        p_ne = (float(p_W[0]), float(p_W[1]))
+        h_cg = -float(p_W[2])
+        chi, speed_h = self._ground_track(v_W, psi_rad)
+        ref = self._reference(p_ne)
+        d = np.asarray(ref.point_ne) - np.asarray(p_ne)
+        dist = float(np.hypot(*d))
+        bearing = math.atan2(d[1], d[0]) if dist > 0.0 else psi_rad
+        rmap = compute_range_map(database, p_ne, psi_rad, P)
+        clear = corridor_is_clear(rmap, bearing, dist, self.half_width_m + P.safety_margin_m)
+        mode = "direct" if clear else "contour"
+        v_d, alt = self._profile(database, p_ne, h_cg, bearing, self.speed_mps, speed_h)
+        cmd = PathCommand(ref.point_ne, v_d, alt.gamma_rad, alt.r_zd_m)
+        sel = Selection(mode, ref.point_ne, bearing)
+        detail = f"ref bearing {math.degrees(bearing):.1f} deg"
+        return GuidanceOutput(
+            command=cmd,
+            mode=mode,
+            reference_ne=ref.point_ne,
+            path_end_ne=ref.point_ne,
+            safe_speed_mps=v_d,
+            h_cmd_m=alt.h_cg_cmd_m,
+            events=self._mode_events(mode, detail),
+            range_map=rmap,
+            selection=sel,
+            reference=ref,
+        )
+
+
+def make_guidance(
+    params: GuidanceParams, body: BodyShape, route, speed_mps: float, clearance_m: float
+) -> Guidance | ContourOnlyGuidance:
+    """The guidance for ``params.law``."""
+    if params.law == "paper":
+        return Guidance(params, body, route, speed_mps, clearance_m)
+    if params.law == "contour-only":
+        return ContourOnlyGuidance(params, body, route, speed_mps, clearance_m)
+    if params.law in KNOWN_LAWS:
+        raise NotImplementedError(f"guidance law {params.law!r} is not built in noeflight.guidance")
+    raise ValueError(f"unknown guidance law {params.law!r}; known: {', '.join(KNOWN_LAWS)}")

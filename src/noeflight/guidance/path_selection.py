@@ -1,0 +1,277 @@
+"""Two-dimensional flight-path selection: the flowchart of Fig. 3 (Sec. II.A, third block).
+
+Each guidance cycle (Fig. 3, top to bottom):
+1. "The guidance begins by checking for a clear path directly to the reference point. If the
+   path exists, it would be selected."                                     -> mode "direct"
+2. "If the path to the reference point is blocked, the guidance starts searching first to the
+   left for a clear path to some turning point ... followed by a similar search for a clear
+   path to the right", within "some maximum deviation from the reference point bearing".
+3. Neither: "the guidance commands a hover-and-turn maneuver toward the reference point
+   bearing"                                                                -> "hover_turn"
+   "If there is still no clear path when the vehicle is pointing directly at the reference
+   point, it simply commands a path directly to the reference point" (contour flight, the
+   altitude profile climbs over)                                           -> "contour"
+4. One path: "that path is selected".                          -> "turn_left" / "turn_right"
+5. Both: the one whose turning point "coincides with the path selected in the previous
+   guidance cycle"; otherwise, if "the current ground-track angle ... falls in between the two
+   paths", the one "with less deviation from the reference point bearing"; otherwise the one
+   "with less deviation from the current ground-track angle".
+
+Definitions (docs/guidance.md):
+- "Clear path" to a point at distance L on bearing beta: no range-map obstacle in the corridor
+  of half-width w = body.half_width_m + safety_margin_m ahead of the helicopter, i.e. in the
+  set {along-track in (0, L], |cross-track| < w} plus the disc of radius w about the end.
+  The corridor is convex and starts at the helicopter, so each azimuth's ray leaves it once,
+  at t_exit(azimuth); the path is blocked iff some bin has range < t_exit. Obstacles abeam or
+  behind (along-track <= 0) do not block: the helicopter is already past them.
+- Turning point: an azimuth where the range jumps by turning_point_jump_m or more between
+  adjacent bins. The near side is an obstacle edge E at range r; the path to pass it goes on
+  the bearing tangent to the circle of radius w about E (edge bearing -/+ asin(w / r)), and the
+  turning point is the tangent point plus turning_point_extend_m along that bearing. So the
+  helicopter passes the edge with its half-width plus margin, and the segment is checked as a
+  corridor like the direct path.
+- A path is a "left" path when its bearing is left of (less than) the reference bearing, a
+  "right" path otherwise; each search takes the clear candidate of least deviation.
+- Interpretation, named: once in contour flight it stays in contour while no lateral path is
+  found (rather than hover-turning again whenever the heading drifts past the tolerance while
+  climbing over); any clear path ends it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from noeflight.frames import wrap_pi
+from noeflight.guidance.params import GuidanceParams
+from noeflight.guidance.range_map import RangeMap
+
+MODES = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
+_TINY_M = 1e-6  # a reference point closer than this is reached: the direct path is trivial
+
+
+@dataclass(frozen=True)
+class TurningPath:
+    """A candidate path to a turning point (all W, north-east)."""
+
+    side: str  # "left" | "right" (of the reference bearing)
+    bearing_rad: float  # of the path
+    length_m: float
+    end_ne: tuple[float, float]  # the turning point
+    edge_ne: tuple[float, float]  # the obstacle edge it passes
+    deviation_rad: float  # bearing - reference bearing (wrapped; < 0 left)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The 2D path selected this cycle."""
+
+    mode: str  # one of MODES
+    end_ne: tuple[float, float]  # end of the 2D path segment (the hover point in hover_turn)
+    bearing_rad: float  # of the path (the reference bearing in hover_turn and contour)
+    edge_ne: tuple[float, float] | None = None  # obstacle edge passed (turn modes)
+    left: TurningPath | None = None  # the clear paths found, for logs and plots
+    right: TurningPath | None = None
+
+
+def _exit_ranges(delta: np.ndarray, length: float, half_width: float) -> np.ndarray:
+    """Range at which a ray at angle ``delta`` from the path leaves the corridor; 0 behind."""
+    c = np.cos(delta)
+    s = np.abs(np.sin(delta))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        side = np.where(s > 0.0, half_width / s, np.inf)
+        front = np.where(c > 0.0, length / c, np.inf)
+    rect = np.where(c > 0.0, np.minimum(side, front), 0.0)
+    disc = half_width**2 - (length * s) ** 2
+    cap = np.where(disc >= 0.0, length * c + np.sqrt(np.maximum(disc, 0.0)), 0.0)
+    return np.where(c > 0.0, np.maximum(rect, cap), 0.0)
+
+
+def corridor_is_clear(
+    rmap: RangeMap, bearing_rad: float, length_m: float, half_width_m: float
+) -> bool:
+    """True when no obstacle of the map lies in the corridor to ``length_m`` on the bearing."""
+    obstacle = rmap.range_m < rmap.max_range_m
+    if not obstacle.any():
+        return True
+    delta = rmap.bearing_rad[obstacle] - bearing_rad
+    t_exit = _exit_ranges(delta, length_m, half_width_m)
+    return bool(np.all(rmap.range_m[obstacle] >= t_exit))
+
+
+def corridor_free_length(rmap: RangeMap, bearing_rad: float, half_width_m: float) -> float:
+    """How far the helicopter's disc of radius ``half_width_m`` can move along the bearing
+    before it touches an obstacle of the map (``max_range_m`` when nothing is in the way)."""
+    r = rmap.range_m
+    delta = rmap.bearing_rad - bearing_rad
+    along = r * np.cos(delta)
+    cross = r * np.abs(np.sin(delta))
+    hit = (r < rmap.max_range_m) & (along > 0.0) & (cross < half_width_m)
+    if not hit.any():
+        return float(rmap.max_range_m)
+    x = along[hit] - np.sqrt(half_width_m**2 - cross[hit] ** 2)
+    return float(max(0.0, min(float(x.min()), rmap.max_range_m)))
+
+
+def turning_candidates(
+    rmap: RangeMap,
+    p_ne,
+    ref_bearing_rad: float,
+    half_width_m: float,
+    params: GuidanceParams,
+) -> tuple[list[TurningPath], list[TurningPath]]:
+    """Candidate paths to turning points, (left, right), each in order of increasing deviation
+    from the reference bearing, within the max-deviation envelope. Not yet checked clear."""
+    r = rmap.range_m
+    jump = params.turning_point_jump_m
+    half = 0.5 * rmap.step_rad
+    if rmap.full_circle:
+        r_prev, r_next = np.roll(r, 1), np.roll(r, -1)
+    else:
+        r_prev = np.concatenate([[-np.inf], r[:-1]])
+        r_next = np.concatenate([r[1:], [-np.inf]])
+    # Edge with the opening on its left (the obstacle is passed on the helicopter's right).
+    k_open_left = np.nonzero(r_prev - r >= jump)[0]
+    # Edge with the opening on its right (the obstacle is passed on the helicopter's left).
+    k_open_right = np.nonzero(r_next - r >= jump)[0]
+    p = np.asarray(p_ne, dtype=float)[:2]
+    max_dev = math.radians(params.max_deviation_deg)
+    left: list[TurningPath] = []
+    right: list[TurningPath] = []
+    for ks, sign in ((k_open_left, -1.0), (k_open_right, 1.0)):
+        for k in ks:
+            rk = float(r[k])
+            edge_bearing = float(rmap.bearing_rad[k]) + sign * half
+            offset = math.asin(min(1.0, half_width_m / rk)) if rk > 0.0 else 0.5 * math.pi
+            bearing = wrap_pi(edge_bearing + sign * offset)
+            dev = wrap_pi(bearing - ref_bearing_rad)
+            if abs(dev) > max_dev:
+                continue
+            tangent = math.sqrt(max(rk * rk - half_width_m**2, 0.0))
+            length = tangent + params.turning_point_extend_m
+            u = (math.cos(bearing), math.sin(bearing))
+            end = (float(p[0] + length * u[0]), float(p[1] + length * u[1]))
+            edge = (
+                float(p[0] + rk * math.cos(edge_bearing)),
+                float(p[1] + rk * math.sin(edge_bearing)),
+            )
+            side = "left" if dev < 0.0 else "right"
+            tp = TurningPath(side, bearing, length, end, edge, dev)
+            (left if side == "left" else right).append(tp)
+    left.sort(key=lambda t: abs(t.deviation_rad))
+    right.sort(key=lambda t: abs(t.deviation_rad))
+    return left, right
+
+
+def first_clear(
+    rmap: RangeMap, candidates: list[TurningPath], half_width_m: float
+) -> TurningPath | None:
+    """The first candidate whose segment is a clear corridor (Fig. 3: search left / right)."""
+    for tp in candidates:
+        if corridor_is_clear(rmap, tp.bearing_rad, tp.length_m, half_width_m):
+            return tp
+    return None
+
+
+def _between(x: float, a: float, b: float) -> bool:
+    """x within the arc from a (left) to b (right), all relative to the same reference."""
+    return a <= x <= b
+
+
+def select_path(
+    rmap: RangeMap,
+    p_ne,
+    ref_ne,
+    psi_rad: float,
+    ground_track_rad: float,
+    previous: Selection | None,
+    half_width_m: float,
+    params: GuidanceParams,
+) -> Selection:
+    """One pass of Fig. 3 (see the module docstring). ``half_width_m`` is the body's
+    half-width; the safety margin is added here."""
+    w = half_width_m + params.safety_margin_m
+    p = np.asarray(p_ne, dtype=float)[:2]
+    ref = (float(ref_ne[0]), float(ref_ne[1]))
+    d = np.asarray(ref) - p
+    dist = float(np.hypot(*d))
+    ref_bearing = math.atan2(d[1], d[0]) if dist > _TINY_M else psi_rad
+    # Fig. 3: clear path directly to the reference point?
+    if dist <= _TINY_M or corridor_is_clear(rmap, ref_bearing, dist, w):
+        return Selection("direct", ref, ref_bearing)
+    # Fig. 3: search left, then right, for a clear path to a turning point.
+    cand_l, cand_r = turning_candidates(rmap, p, ref_bearing, w, params)
+    left = first_clear(rmap, cand_l, w)
+    right = first_clear(rmap, cand_r, w)
+    if left is None and right is None:
+        pointing = abs(wrap_pi(psi_rad - ref_bearing)) <= math.radians(
+            params.hover_turn_tolerance_deg
+        )
+        if pointing or (previous is not None and previous.mode == "contour"):
+            # Fig. 3: no clear path when pointing at the reference point: straight to it
+            # (the altitude profile turns this into contour flight).
+            return Selection("contour", ref, ref_bearing)
+        # Fig. 3: hover and turn toward the reference point bearing.
+        return Selection("hover_turn", (float(p[0]), float(p[1])), ref_bearing)
+    if left is None or right is None:
+        chosen = left if left is not None else right  # Fig. 3: one path: take it
+    else:
+        chosen = _tie_break(left, right, previous, ground_track_rad, ref_bearing, params)
+    mode = "turn_left" if chosen is left else "turn_right"
+    return Selection(mode, chosen.end_ne, chosen.bearing_rad, chosen.edge_ne, left, right)
+
+
+def _tie_break(
+    left: TurningPath,
+    right: TurningPath,
+    previous: Selection | None,
+    ground_track_rad: float,
+    ref_bearing: float,
+    params: GuidanceParams,
+) -> TurningPath:
+    """Fig. 3, both paths clear: previous choice, then ground track between, then ground track."""
+    if previous is not None and previous.edge_ne is not None:
+        prev = np.asarray(previous.edge_ne)
+        d_l = float(np.hypot(*(np.asarray(left.edge_ne) - prev)))
+        d_r = float(np.hypot(*(np.asarray(right.edge_ne) - prev)))
+        match = params.turning_point_match_m
+        if min(d_l, d_r) <= match:
+            return left if d_l <= d_r else right
+    chi = wrap_pi(ground_track_rad - ref_bearing)
+    if _between(chi, left.deviation_rad, right.deviation_rad):
+        # Ground track between the paths: less deviation from the reference bearing.
+        return left if abs(left.deviation_rad) <= abs(right.deviation_rad) else right
+    # Otherwise: less deviation from the current ground track.
+    dl = abs(wrap_pi(left.bearing_rad - ground_track_rad))
+    dr = abs(wrap_pi(right.bearing_rad - ground_track_rad))
+    return left if dl <= dr else right
+
+
+class PathSelector:
+    """Fig. 3 with its one piece of memory: the previous cycle's selection."""
+
+    def __init__(self, params: GuidanceParams, half_width_m: float) -> None:
+        self.params = params
+        self.half_width_m = float(half_width_m)
+        self.previous: Selection | None = None
+
+    def reset(self) -> None:
+        self.previous = None
+
+    def update(
+        self, rmap: RangeMap, p_ne, ref_ne, psi_rad: float, ground_track_rad: float
+    ) -> Selection:
+        sel = select_path(
+            rmap,
+            p_ne,
+            ref_ne,
+            psi_rad,
+            ground_track_rad,
+            self.previous,
+            self.half_width_m,
+            self.params,
+        )
+        self.previous = sel
+        return sel

@@ -1,0 +1,217 @@
+"""Two-dimensional range map generation (Sec. II.A, second block of Fig. 2).
+
+"To extract the 2D range map, the minimum range to obstacles is determined for each azimuth
+angle in a discretized set defined over a sector about the heading of the vehicle. ... In the
+current approach where the inertial database stores altitude as a function of (x, y)
+location, however, the local-slope criterion reduces to one that detects a sufficiently large
+increase in altitude along the given azimuth bearing."
+
+What "sufficiently large" means here (docs/guidance.md gives the argument at length):
+
+    cell c at range r on bearing b is an obstacle when
+        h(c) - min{ h(p + (r - k d) u_b) : k = 1..K, clamped at the helicopter } > obstacle_rise_m
+    with d = the cell size, K = ceil(obstacle_rise_window_m / d), u_b the unit vector of b.
+
+- Relative to the terrain being followed: the baseline is the lowest ground on the last
+  ``obstacle_rise_window_m`` of the bearing before the cell, i.e. the ground the terrain
+  follower would be flying over just before reaching it. It is a local-slope test (rise over a
+  fixed run), as the paper's Ref. 3 criterion, so a hill is not an obstacle however high it
+  gets, while a tree, a house or a cliff is.
+- Relative to the flight altitude: not used. An obstacle is something to go *around* in NOE
+  flight; whether the helicopter is momentarily higher (on a crest, or climbing over
+  something) does not change that a tree in the next valley would have to be climbed.
+- Relative to the helicopter's size: the rise threshold is the clearance (10 ft): a smaller
+  rise passes below the skids while the altitude profile follows the lower ground. The
+  helicopter's width enters the path selection (corridor of half-width + margin), not this test.
+
+Geometry, conservative by construction: every database cell within ``range_map_max_m`` is
+visited (a thin pole in one cell cannot fall between two rays); an obstacle cell counts in
+every azimuth bin its angular extent overlaps (its half-extent is asin(half-diagonal / r)
+plus half a bin), at the range of its nearest possible point, r - half-diagonal. The map is
+therefore never farther than the true range, and at most a half-diagonal (1.41 m) nearer.
+
+Cost: one numba loop over the ~150 x 150 cells around the helicopter (measured in
+``benchmarks/bench_guidance.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from noeflight.guidance.params import GuidanceParams
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class RangeMap:
+    """Minimum range to an obstacle per azimuth bin.
+
+    ``bearing_rad[k]``: bin centre, absolute (from north, clockwise: the W frame's heading
+    convention), wrapped to [-pi, pi); bins are ordered left to right (increasing bearing).
+    ``range_m[k]``: minimum range (m) to an obstacle, ``max_range_m`` when none is within it.
+    ``full_circle``: the bins close on themselves (the last is adjacent to the first).
+    """
+
+    bearing_rad: np.ndarray
+    range_m: np.ndarray
+    max_range_m: float
+    step_rad: float
+    full_circle: bool
+
+    @property
+    def n(self) -> int:
+        return len(self.range_m)
+
+    @property
+    def first_bearing_rad(self) -> float:
+        return float(self.bearing_rad[0])
+
+    def bin_of(self, bearing_rad: float) -> int | None:
+        """Index of the bin nearest to a bearing, or None outside a partial sector."""
+        d = (bearing_rad - self.first_bearing_rad) % _TWO_PI
+        k = int(round(d / self.step_rad))
+        if self.full_circle:
+            return k % self.n
+        if k < self.n:
+            return k
+        # Just left of the first bin (d wrapped close to 2 pi)?
+        if _TWO_PI - d <= 0.5 * self.step_rad:
+            return 0
+        return None
+
+    @staticmethod
+    def clear(psi_rad: float, params: GuidanceParams) -> RangeMap:
+        """A map with no obstacle (every bin at max range): the layout of compute_range_map."""
+        az0, step, n, full = sector_layout(psi_rad, params)
+        bearings = _bin_bearings(az0, step, n)
+        m = float(params.range_map_max_m)
+        return RangeMap(bearings, np.full(n, m), m, step, full)
+
+
+def _bin_bearings(az0: float, step: float, n: int) -> np.ndarray:
+    return (az0 + step * np.arange(n) + math.pi) % _TWO_PI - math.pi
+
+
+def sector_layout(psi_rad: float, params: GuidanceParams) -> tuple[float, float, int, bool]:
+    """(first bin bearing, step, number of bins, full circle) of the sector about the heading."""
+    step = math.radians(params.range_map_step_deg)
+    sector = math.radians(params.range_map_sector_deg)
+    if sector >= _TWO_PI - 1e-9:
+        n = int(round(_TWO_PI / step))
+        return psi_rad - math.pi, _TWO_PI / n, n, True
+    n = int(round(sector / step)) + 1
+    return psi_rad - 0.5 * (n - 1) * step, step, n, False
+
+
+@njit(cache=True)
+def _range_map_kernel(
+    heights, n0, e0, cell, pn, pe, az0, step, nbins, full, max_range, rise, n_back, out
+):
+    """Fill ``out`` (nbins,) with the minimum obstacle range per bin (see module docstring)."""
+    ni, nj = heights.shape
+    half_diag = cell * math.sqrt(0.5)
+    ic = int(math.floor((pn - n0) / cell))
+    jc = int(math.floor((pe - e0) / cell))
+    reach = int(math.ceil((max_range + half_diag) / cell)) + 1
+    two_pi = 2.0 * math.pi
+    for k in range(nbins):
+        out[k] = max_range
+    i_lo = max(0, ic - reach)
+    i_hi = min(ni, ic + reach + 1)
+    j_lo = max(0, jc - reach)
+    j_hi = min(nj, jc + reach + 1)
+    icf = (pn - n0) / cell  # the helicopter's position in (fractional) cell units
+    jcf = (pe - e0) / cell
+    for i in range(i_lo, i_hi):
+        dn = n0 + (i + 0.5) * cell - pn
+        di = i + 0.5 - icf
+        # Only the columns of this row that the scan circle reaches.
+        w2 = (max_range + half_diag) ** 2 - dn * dn
+        if w2 < 0.0:
+            continue
+        w_c = math.sqrt(w2) / cell + 1.0
+        for j in range(max(j_lo, int(jcf - w_c)), min(j_hi, int(jcf + w_c) + 1)):
+            de = e0 + (j + 0.5) * cell - pe
+            r = math.sqrt(dn * dn + de * de)
+            r_near = r - half_diag
+            if r_near >= max_range:
+                continue
+            h = heights[i, j]
+            # Baseline: the lowest ground on the window of the bearing before the cell,
+            # sampled every cell towards the helicopter (its own cell included when reached).
+            dj = j + 0.5 - jcf
+            base = h
+            inv_r = cell / r if r > 0.0 else 0.0
+            for m in range(1, n_back + 1):
+                f = 1.0 - m * inv_r
+                if f < 0.0:
+                    f = 0.0
+                bi = int(math.floor(icf + f * di))
+                bj = int(math.floor(jcf + f * dj))
+                if 0 <= bi < ni and 0 <= bj < nj:
+                    hb = heights[bi, bj]
+                    if hb < base:
+                        base = hb
+                if f == 0.0:
+                    break
+            if h - base <= rise:
+                continue
+            if r_near < 0.0:
+                r_near = 0.0
+            if r <= half_diag:  # the cell holds the helicopter's position: every bin
+                for k in range(nbins):
+                    if r_near < out[k]:
+                        out[k] = r_near
+                continue
+            spread = math.asin(half_diag / r)
+            b = math.atan2(de, dn)
+            d = (b - az0) % two_pi
+            if not full and d > two_pi - 0.5 * step - spread:
+                d -= two_pi  # just left of the first bin
+            k_lo = int(math.ceil((d - spread) / step - 0.5))
+            k_hi = int(math.floor((d + spread) / step + 0.5))
+            for kk in range(k_lo, k_hi + 1):
+                if full:
+                    k = kk % nbins
+                elif kk < 0 or kk >= nbins:
+                    continue
+                else:
+                    k = kk
+                if r_near < out[k]:
+                    out[k] = r_near
+
+
+def compute_range_map(database, p_ne, psi_rad: float, params: GuidanceParams) -> RangeMap:
+    """The 2D range map about heading ``psi_rad`` from the helicopter at ``p_ne``.
+
+    ``database`` follows ``noeflight.sensing.database.InertialDatabase``: ``heights`` (i north,
+    j east, heights up), ``origin_ne`` (south-west corner), ``cell_m``.
+    """
+    az0, step, n, full = sector_layout(psi_rad, params)
+    out = np.empty(n)
+    cell = float(database.cell_m)
+    n_back = int(math.ceil(params.obstacle_rise_window_m / cell))
+    n0, e0 = database.origin_ne
+    _range_map_kernel(
+        database.heights,
+        float(n0),
+        float(e0),
+        cell,
+        float(p_ne[0]),
+        float(p_ne[1]),
+        az0,
+        step,
+        n,
+        full,
+        float(params.range_map_max_m),
+        float(params.obstacle_rise_m),
+        n_back,
+        out,
+    )
+    bearings = _bin_bearings(az0, step, n)
+    return RangeMap(bearings, out, float(params.range_map_max_m), step, full)

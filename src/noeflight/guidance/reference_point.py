@@ -1,0 +1,111 @@
+"""Reference point prediction (Sec. II.A, first block of Fig. 2).
+
+"Tracking of the nominal trajectory is accomplished by continuously predicting a 'reference
+point' on the nominal trajectory and tracking this reference point. ... the reference point is
+computed on the nominal trajectory at a certain distance away from the helicopter,
+corresponding to the distance traveled at a constant speed for a period of a few seconds. If,
+however, the helicopter is too far away from the nominal trajectory, the reference point may
+lie somewhere between the helicopter and the nominal trajectory so as to lead the helicopter
+back to the nominal trajectory."
+
+The route is piecewise linear and horizontal (the paper's evaluation). Definitions used:
+- the helicopter's progress ``s`` is the arc length of its closest point on the route, searched
+  no earlier than a given ``s_min`` (the guidance passes the previous progress, so a route
+  that doubles back does not make the reference point jump back);
+- the on-route point lies ``lookahead_m`` further along the route (around corners: the
+  distance is arc length), and stops at the last waypoint;
+- beyond ``far_off_route_m`` of cross-track distance the point is pulled towards the
+  helicopter, onto the line from the helicopter to that on-route point, at the distance it has
+  on a straight leg at exactly ``far_off_route_m`` off, sqrt(far^2 + lookahead^2): the point
+  is then between the helicopter and the route, and continuous at the threshold on straight legs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+_EPS_M = 1e-9  # legs shorter than this are dropped (repeated waypoints)
+
+
+@dataclass(frozen=True)
+class ReferencePoint:
+    point_ne: tuple[float, float]  # the reference point (W, north-east)
+    progress_m: float  # arc length of the helicopter's closest point on the route
+    cross_track_m: float  # distance from the helicopter to that closest point
+    leading_back: bool  # True when the point lies off the route, leading the helicopter back
+
+
+def route_array(route) -> np.ndarray:
+    """(N, 2) float64 waypoints with repeated points removed."""
+    w = np.asarray(route, dtype=float).reshape(-1, 2)
+    if len(w) == 0:
+        raise ValueError("the route needs at least one waypoint")
+    keep = [0]
+    for k in range(1, len(w)):
+        if np.hypot(*(w[k] - w[keep[-1]])) > _EPS_M:
+            keep.append(k)
+    return w[keep]
+
+
+def route_arc_lengths(route_w: np.ndarray) -> np.ndarray:
+    """Cumulative arc length at each waypoint, (N,)."""
+    seg = np.hypot(*np.diff(route_w, axis=0).T) if len(route_w) > 1 else np.zeros(0)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def point_at(route_w: np.ndarray, s_cum: np.ndarray, s: float) -> np.ndarray:
+    """The route point at arc length ``s`` (clamped to the route's ends)."""
+    if len(route_w) == 1 or s <= 0.0:
+        return route_w[0].copy()
+    if s >= s_cum[-1]:
+        return route_w[-1].copy()
+    k = int(np.searchsorted(s_cum, s, side="right")) - 1
+    t = (s - s_cum[k]) / (s_cum[k + 1] - s_cum[k])
+    return route_w[k] + t * (route_w[k + 1] - route_w[k])
+
+
+def project_on_route(
+    route_w: np.ndarray, s_cum: np.ndarray, p_ne, s_min: float = 0.0
+) -> tuple[float, np.ndarray, float]:
+    """Closest point of the route's part with arc length >= s_min: (s, point, distance)."""
+    p = np.asarray(p_ne, dtype=float)[:2]
+    if len(route_w) == 1:
+        return 0.0, route_w[0].copy(), float(np.hypot(*(p - route_w[0])))
+    s_min = min(max(s_min, 0.0), float(s_cum[-1]))
+    a = route_w[:-1]
+    d = np.diff(route_w, axis=0)
+    seg_len = np.diff(s_cum)
+    t_min = np.clip((s_min - s_cum[:-1]) / seg_len, 0.0, 1.0)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / seg_len**2, t_min, 1.0)
+    q = a + t[:, None] * d
+    dist = np.hypot(*(p - q).T)
+    valid = s_cum[1:] >= s_min  # legs that end before s_min are behind
+    dist = np.where(valid, dist, np.inf)
+    k = int(np.argmin(dist))
+    return float(s_cum[k] + t[k] * seg_len[k]), q[k], float(dist[k])
+
+
+def reference_point(
+    route,
+    p_ne,
+    lookahead_m: float,
+    far_off_route_m: float,
+    s_min: float = 0.0,
+) -> ReferencePoint:
+    """The reference point for a helicopter at ``p_ne`` (see the module docstring)."""
+    w = route_array(route)
+    s_cum = route_arc_lengths(w)
+    p = np.asarray(p_ne, dtype=float)[:2]
+    s, _, dist = project_on_route(w, s_cum, p, s_min)
+    on_route = point_at(w, s_cum, s + lookahead_m)
+    if dist <= far_off_route_m:
+        return ReferencePoint((float(on_route[0]), float(on_route[1])), s, dist, False)
+    # Too far off: between the helicopter and the route, leading back to it.
+    to_route = on_route - p
+    length = float(np.hypot(*to_route))
+    lead = math.hypot(far_off_route_m, lookahead_m)
+    pt = p + to_route * min(1.0, lead / length) if length > 0.0 else on_route
+    return ReferencePoint((float(pt[0]), float(pt[1])), s, dist, True)
