@@ -25,6 +25,7 @@ from noeflight.vehicle.linearize import (
 )
 from noeflight.vehicle.model import (
     Helicopter,
+    aero_force_moment_B,
     collective_for_thrust,
     control_moment_matrix,
     derivatives,
@@ -216,8 +217,9 @@ def test_unstable_without_scas_bounded_with_scas_in_flight():
     assert np.linalg.norm(view(x_off).v_W) > 5.0 * np.linalg.norm(view(x_on).v_W)
 
 
-def test_scas_on_hover_is_stable():
-    tr = trim(GEN, 0.0)
+@pytest.mark.parametrize("speed_kt", [0.0, 20.0, 40.0])
+def test_scas_on_is_stable(speed_kt):
+    tr = trim(GEN, speed_kt * KT_TO_MPS)
     A, _ = linearize_body(GEN, tr.x, tr.stick)
     ev = np.linalg.eigvals(A)
     # psi and the three positions are neutral (exact zeros); everything else is stable
@@ -379,6 +381,61 @@ def test_quaternion_norm_stays_one_in_a_tumble():
 
 
 # -------------------------------------------------------------------- helpers for the autopilot
+
+KT20 = 20.0 * KT_TO_MPS  # 10.2889 m/s, the table's second speed
+
+
+def test_aero_u_integrals_by_hand():
+    """The u-parts are closed-form integrals of the piecewise-linear table (trapezoids)."""
+    # X at 20 kt: the rotor part's drag compensation cancels the fuselage drag, so the total
+    # is the integral of the table's Xu: (-0.0056 - 0.0129) / 2 * 10.2889
+    f, m = aero_force_moment_B(GEN, (KT20, 0.0, 0.0))
+    assert f[0] == pytest.approx(-0.00925 * KT20, rel=1e-12)
+    assert m[1] == pytest.approx(0.040 * KT20, rel=1e-12)  # Mu: (0.039 + 0.041) / 2
+    assert f[2] == pytest.approx(-0.10325 * KT20, rel=1e-12)  # Zu: (-0.0035 - 0.203) / 2
+    # Beyond 40 kt: Zu fades to zero over 20 kt, so Z saturates at
+    # -0.10325 s - 0.179 s - 0.155 s / 2 (s = 10.2889 m/s) for every speed past 60 kt
+    z_sat = (-0.10325 - 0.179 - 0.0775) * KT20
+    for kt in (60.0, 100.0):
+        f, _ = aero_force_moment_B(GEN, (kt * KT_TO_MPS, 0.0, 0.0))
+        assert f[2] == pytest.approx(z_sat, rel=1e-12)
+    # ... and the fuselage drag grows quadratically past the table: at 60 kt,
+    # int Xu + k (s2^2 / 2 + s2 (U - s2)) - k U^2 / 2 with k = rho f_x / m, s2 = 40 kt
+    U, s2 = 60.0 * KT_TO_MPS, 2.0 * KT20
+    k = GEN.rho_kg_m3 * GEN.f_x_m2 / GEN.mass_kg
+    int_xu = (-0.00925 - 0.0156) * KT20 + (-0.0183) * (U - s2)
+    expected = int_xu + k * (0.5 * s2**2 + s2 * (U - s2)) - 0.5 * k * U**2
+    f, _ = aero_force_moment_B(GEN, (U, 0.0, 0.0))
+    assert f[0] == pytest.approx(expected, rel=1e-12)
+    assert f[0] < int_xu  # more drag than the held derivative alone
+    # Rearward flight: X and M odd, Z mirrored with a slope continuous through hover
+    fb, mb = aero_force_moment_B(GEN, (-KT20, 0.0, 0.0))
+    assert fb[0] == pytest.approx(0.00925 * KT20, rel=1e-12)
+    assert mb[1] == pytest.approx(-0.040 * KT20, rel=1e-12)
+    assert fb[2] == pytest.approx(-0.10325 * KT20 - 2.0 * (-0.0035) * KT20, rel=1e-12)
+
+
+def test_aero_rate_and_cross_terms_by_hand():
+    """Coefficients at the airspeed |V| times their variable; fuselage drag on v and w."""
+    v, w, p, q, r = 1.0, -0.5, 0.1, -0.2, 0.3
+    u = KT20  # airspeed slightly above 20 kt: interpolate at |V|
+    V = math.sqrt(u * u + v * v + w * w)
+    t = (V - KT20) / KT20  # weight towards the 40 kt column
+
+    def c(name):
+        col = getattr(GEN, name)
+        return col[1] * (1 - t) + col[2] * t
+
+    f, m = aero_force_moment_B(GEN, (u, v, w), (p, q, r))
+    half_rho_m = 0.5 * GEN.rho_kg_m3 / GEN.mass_kg
+    assert f[1] == pytest.approx(c("Yv") * v - half_rho_m * GEN.f_y_m2 * v * abs(v), rel=1e-12)
+    assert m[0] == pytest.approx(c("Lv") * v + c("Lp") * p + c("Lq") * q, rel=1e-12)
+    assert m[2] == pytest.approx(c("Nv") * v + c("Np") * p + c("Nr") * r, rel=1e-12)
+    f0, m0 = aero_force_moment_B(GEN, (u, 0.0, 0.0))
+    assert m[1] - m0[1] == pytest.approx(c("Mw") * w + c("Mq") * q + c("Mp") * p, rel=1e-9)
+    assert f[2] - f0[2] == pytest.approx(
+        c("Zw") * w - half_rho_m * GEN.f_z_m2 * w * abs(w), rel=1e-9
+    )
 
 
 def test_control_moment_matrix_matches_the_plant():
