@@ -28,7 +28,9 @@ from noeflight.vehicle.model import (
     aero_force_moment_B,
     collective_for_thrust,
     control_moment_matrix,
+    cyclic_for_disc_tilt,
     derivatives,
+    disc_tilt_steady,
     rk4_step,
     scas_output,
     steady_specific_force_B,
@@ -465,7 +467,10 @@ def test_steady_specific_force_balances_gravity_at_trim():
             GEN, s.v_W, s.q_WB, a[COLL], 0.17 * a[LONG], 0.14 * a[LAT], a[PED]
         )
         np.testing.assert_allclose(f_W, [0.0, 0.0, -G0], atol=1e-9)
-        f_B = steady_specific_force_B(GEN, s.v_B, a[COLL], 0.17 * a[LONG], 0.14 * a[LAT], a[PED])
+        a1, b1 = disc_tilt_steady(GEN, a[LONG], a[LAT])
+        assert (s.a1, s.b1) == pytest.approx((a1, b1), abs=1e-15)
+        assert cyclic_for_disc_tilt(GEN, a1, b1) == pytest.approx((a[LONG], a[LAT]), abs=1e-15)
+        f_B = steady_specific_force_B(GEN, s.v_B, a[COLL], a1, b1, a[PED])
         np.testing.assert_allclose(s.R_WB @ f_B, f_W, atol=1e-12)
 
 

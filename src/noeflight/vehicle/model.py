@@ -480,6 +480,17 @@ def collective_for_thrust(params: HelicopterParams, a_T: float) -> float:
     return (theta0 - params.coll_bias_rad) / params.coll_gain_rad
 
 
+def disc_tilt_steady(params: HelicopterParams, long: float, lat: float) -> tuple[float, float]:
+    """Steady disc tilt (a1, b1), rad, for cyclic actuator positions: 1:1 with the cyclic
+    blade angle (0.17 rad per unit long, 0.14 rad per unit lat)."""
+    return params.long_gain_rad * long, params.lat_gain_rad * lat
+
+
+def cyclic_for_disc_tilt(params: HelicopterParams, a1: float, b1: float) -> tuple[float, float]:
+    """The cyclic actuator positions (long, lat) whose steady disc tilt is (a1, b1)."""
+    return a1 / params.long_gain_rad, b1 / params.lat_gain_rad
+
+
 def aero_force_moment_B(params: HelicopterParams, v_air_B, omega_B=(0.0, 0.0, 0.0)):
     """(specific force in B, angular acceleration in B) of the stability-derivative
     aerodynamics and fuselage drag alone (no rotor thrust, no control moments)."""
