@@ -212,6 +212,8 @@ def _message(err: dict[str, Any], loc: Loc, tag: str | None) -> tuple[Loc, str]:
         bound = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         word = "at least" if kind == "too_short" else "at most"
         return loc, f"needs {word} {bound} entries (got {ctx.get('actual_length')})"
+    if kind == "string_too_short" and ctx.get("min_length") == 1:
+        return loc, "must not be empty"
     if kind in ("scenario_value", "range_order"):
         return loc, err["msg"]
     text = err["msg"].removeprefix("Value error, ").replace("Input should be", "must be")

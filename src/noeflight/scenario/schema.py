@@ -154,8 +154,14 @@ def _is_number(value: Any) -> bool:
 
 
 def _fill(data: Any, key: str) -> bool:
-    """``key`` is absent and can be derived from a valid ``height_m``."""
-    return isinstance(data, dict) and key not in data and _is_number(data.get("height_m"))
+    """``key`` is absent and can be derived from a valid (positive) ``height_m``; with an
+    invalid height it stays unset, so the height's problem is reported once."""
+    return (
+        isinstance(data, dict)
+        and key not in data
+        and _is_number(data.get("height_m"))
+        and data["height_m"] > 0
+    )
 
 
 def _is_point(value: Any) -> bool:
