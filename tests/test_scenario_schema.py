@@ -20,6 +20,7 @@ from noeflight.scenario.schema import (
     polygon_area_m2,
     polygon_problem,
     segments_intersect,
+    table_model,
 )
 from noeflight.sensing.params import SensorParams
 
@@ -232,3 +233,27 @@ def test_equality_and_hash_ignore_the_source():
     assert a != scenario(seed=1)
     with pytest.raises(ValidationError):
         a.seed = 3  # frozen
+
+
+def test_unlisted_fields_get_the_rule_of_their_unit_suffix():
+    @dataclasses.dataclass(frozen=True)
+    class Made:
+        rate_hz: float = 5.0
+        margin_m: float = 1.0
+        offset_m: float = -2.0  # listed below as signed
+        label: str = "x"
+
+    model = table_model("made", Made, {"offset_m": {}})
+    assert model().model_dump() == {"rate_hz": 5.0, "margin_m": 1.0, "offset_m": -2.0, "label": "x"}
+    assert model(offset_m=-9).offset_m == -9.0
+    for bad in ({"rate_hz": 0}, {"margin_m": -0.1}, {"label": 3}, {"other": 1}):
+        with pytest.raises(ValidationError):
+            model(**bad)
+
+
+def test_autopilot_blend_band_must_be_ordered():
+    if "blend_lo_mps" not in {f.name for f in dataclasses.fields(AutopilotParams)}:
+        pytest.skip("AutopilotParams has no blend band")
+    with pytest.raises(ValidationError) as info:
+        scenario(autopilot={"blend_lo_mps": 5, "blend_hi_mps": 4})
+    assert error_locs(info.value) == [("autopilot", "blend_lo_mps")]

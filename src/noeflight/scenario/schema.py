@@ -492,10 +492,22 @@ REGION_KINDS = ("tree", "house", "pole")
 # ---------------------------------------------------------------------------------------------
 # [sensor], [guidance], [autopilot]: models built from the parameter dataclasses
 # ---------------------------------------------------------------------------------------------
-# Value checks by field name (pydantic Field constraints). A field not listed gets only its
-# type check, except that any `*_hz` field must be positive. tests/test_scenario_schema.py
-# fails when a listed name is no longer a field, so a rename is noticed.
+# Value checks by field name (pydantic Field constraints). A listed field gets exactly its
+# constraints ({} = any value of its type). A field not listed gets the rule of its unit
+# suffix (SUFFIX_CHECKS), so a field added to a dataclass is checked at once.
+# tests/test_scenario_schema.py fails when a listed name is no longer a field.
+SUFFIX_CHECKS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("_hz", {"gt": 0}),  # a rate
+    ("_mps2", {"ge": 0}),  # accelerations, speeds, angular rates, lengths and times that are
+    ("_mps", {"ge": 0}),  # magnitudes (limits, margins, windows, time constants); a signed
+    ("_deg_s", {"ge": 0}),  # quantity must be listed with {} (e.g. the sensor mount offsets)
+    ("_m", {"ge": 0}),
+    ("_s", {"ge": 0}),
+)
 SENSOR_CHECKS: dict[str, dict[str, Any]] = {
+    "mount_forward_m": {},  # offsets in B: either sign
+    "mount_right_m": {},
+    "mount_down_m": {},
     "pixels": {"ge": 2},
     "fov_deg": {"gt": 0, "lt": 180},
     "max_range_m": {"gt": 0},
@@ -515,6 +527,8 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "hover_turn_tolerance_deg": {"gt": 0, "lt": 180},
     "profile_lookahead_s": {"gt": 0},
     "max_climb_rate_mps": {"gt": 0},
+    "max_descent_rate_mps": {"gt": 0},
+    "stop_decel_mps2": {"gt": 0},
 }
 AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "tau_v_s": {"gt": 0},
@@ -525,6 +539,7 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "phi_max_deg": {"gt": 0, "lt": 90},
     "fast_omega_rad_s": {"gt": 0},
     "fast_zeta": {"gt": 0},
+    "hover_turn_rate_deg_s": {"gt": 0},
 }
 # Fields whose value must be one of a fixed set of names.
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("guidance", "law"): KNOWN_LAWS}
@@ -555,9 +570,11 @@ def table_model(
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(params_cls):
         tp = _strict(hints[f.name])
-        constraints = dict(checks.get(f.name, {}))
-        if not constraints and f.name.endswith("_hz"):
-            constraints = {"gt": 0}  # a rate is positive
+        if f.name in checks:
+            constraints = dict(checks[f.name])
+        else:
+            suffix_rules = (rule for suffix, rule in SUFFIX_CHECKS if f.name.endswith(suffix))
+            constraints = dict(next(suffix_rules, {}))
         if (table, f.name) in CHOICES:
             tp = Literal[CHOICES[(table, f.name)]]  # type: ignore[valid-type]
         if f.default is not dataclasses.MISSING:
@@ -585,6 +602,9 @@ def _autopilot_consistent(self: Any) -> Any:
             f"must be below a_max_mps2 = {self.a_max_mps2:g} (got {self.a_min_mps2:g})",
             self.a_min_mps2,
         )
+    lo, hi = getattr(self, "blend_lo_mps", None), getattr(self, "blend_hi_mps", None)
+    if lo is not None and hi is not None and lo >= hi:
+        problems.add(("blend_lo_mps",), f"must be below blend_hi_mps = {hi:g} (got {lo:g})", lo)
     problems.raise_if_any("Autopilot")
     return self
 
