@@ -1,0 +1,68 @@
+"""Drawing parameters: sizes, budgets and colours of the pictures. The one place they live.
+
+Nothing here changes a flight; these only decide how it is shown.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# Colours of the guidance decisions (the event kinds of ../shared/spec/cli.md), used alike by
+# the top view's markers, the decision timeline and the report.
+DECISION_COLOURS = {
+    "direct": "#1f77b4",
+    "turn_left": "#2ca02c",
+    "turn_right": "#d62728",
+    "hover_turn": "#9467bd",
+    "contour": "#ff7f0e",
+    "pilot_alert": "#e377c2",
+    "database_shift": "#7f7f7f",
+}
+# Matplotlib marker of each decision kind in the top view (Figs. 6-9 have none; ours).
+DECISION_MARKERS = {
+    "direct": "o",
+    "turn_left": "<",
+    "turn_right": ">",
+    "hover_turn": "s",
+    "contour": "^",
+    "pilot_alert": "X",
+    "database_shift": "d",
+}
+# The guidance decisions proper (the others are notices shown on the timeline as ticks).
+DECISION_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
+
+
+@dataclass(frozen=True)
+class VizParams:
+    # -- matplotlib figures ----------------------------------------------------------------
+    dpi: int = 120  # PNG resolution (dots per inch); 120 keeps a 10 in figure at 1200 px
+    topview_width_in: float = 10.0  # the top view's width; its height follows the map
+    topview_max_height_in: float = 12.0
+    topview_min_height_in: float = 4.0
+    plot_size_in: tuple[float, float] = (10.0, 4.0)  # each time-history plot
+    margin_m: float = 40.0  # map margin around the route and the track
+    map_min_aspect: float = 0.4  # the map's shorter side at least this fraction of the longer
+    terrain_cell_m: float = 2.0  # top view terrain sampling (the database's cell size)
+    terrain_max_cells: int = 600  # per side: coarser cells beyond this
+    hillshade_azimuth_deg: float = 315.0  # light from the north-west, the cartographic habit
+    hillshade_altitude_deg: float = 45.0
+    hillshade_exaggeration: float = 4.0  # low relief (a few metres) needs it to be seen
+    rotor_disc_interval_s: float = 5.0  # the helicopter's rotor disc drawn every this often
+    track_colour: str = "#00e5ff"  # a colour no other artist of the top view uses
+    route_colour: str = "#ffffff"  # Fig. 6: "the piecewise linear white line"
+    track_width_pt: float = 2.5
+    # Rotor radius for the discs when the scene does not give one: the AH-1S's 22 ft (6.71 m),
+    # ../shared/reference/helicopter-data.md (the vehicle model's BodyShape overrides it).
+    rotor_radius_m: float = 6.71
+    # -- interactive 3D view (plotly) ------------------------------------------------------
+    mesh_max_cells: int = 160  # terrain surface: at most this many samples per side
+    mesh_min_cell_m: float = 4.0  # and no finer than this
+    max_triangles_per_kind: int = 100_000  # above this, objects are drawn as low-poly proxies
+    animation_max_frames: int = 300  # helicopter animation frames (decimated from the log)
+    vertical_exaggeration: float = 3.0  # NOE heights (~10 m) over ~1 km are flat at 1:1
+    view_height_px: int = 640
+    # -- movie -----------------------------------------------------------------------------
+    movie_size_px: tuple[int, int] = (640, 480)
+    movie_fps: int = 20
+    movie_max_frames: int = 400
+    movie_window_m: float = 160.0  # side of the map window that follows the helicopter

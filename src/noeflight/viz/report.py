@@ -1,0 +1,241 @@
+"""A flight's output files: topview.png, the plots, the snapshots, report.html (and the movie).
+
+``write_outputs(result, out_dir)`` makes them all from the flight's result object alone;
+``report_from_dir(dir)`` makes them again from a saved flight folder (``noe report DIR``).
+
+report.html is one self-contained page that opens with no network: the one inline copy of
+plotly.min.js (from the installed plotly package), the interactive 3D view, and the PNGs
+(top view, plots, snapshots) embedded as base64 data, so that the page shows exactly the
+same pictures as the files beside it. Then the events, the summary and the scenario text.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+from .params import DECISION_COLOURS, VizParams
+from .plots import save_plots, snapshot_figure, snapshot_name
+from .scene import Scene, scene_from_result
+from .topview import save_topview
+from .view3d import DIV_ID, figure_3d
+
+REPORT_FILE = "report.html"
+TOPVIEW_FILE = "topview.png"
+MOVIE_FILE = "flythrough.mp4"
+
+# Collects JavaScript errors from the very start of the page (first script in <head>) into
+# the element #noe-errors, so that a reader (or a headless browser test) sees them.
+_ERROR_HOOK = """<script>
+window.noeErrors = [];
+function noeShowErrors() {
+  var el = document.getElementById("noe-errors");
+  if (el) { el.textContent = window.noeErrors.join("\\n"); el.hidden = !window.noeErrors.length; }
+}
+window.addEventListener("error", function (ev) {
+  window.noeErrors.push("error: " + (ev.message || ev.type)); noeShowErrors();
+});
+window.addEventListener("unhandledrejection", function (ev) {
+  window.noeErrors.push("unhandled rejection: " + String(ev.reason)); noeShowErrors();
+});
+</script>"""
+
+# Marks the 3D view as drawn (data-noe-rendered="1" on its div) once plotly has made its
+# WebGL canvas: a status for readers of the DOM.
+_RENDER_WATCH = """<script>
+(function () {
+  var tries = 0;
+  var timer = setInterval(function () {
+    var gd = document.getElementById("%s");
+    tries += 1;
+    if (gd && gd.querySelector(".gl-container canvas")) {
+      gd.setAttribute("data-noe-rendered", "1"); clearInterval(timer);
+    } else if (tries > 200) { clearInterval(timer); }
+    noeShowErrors();
+  }, 50);
+})();
+</script>"""
+
+_STYLE = """<style>
+body { font-family: sans-serif; margin: 0 1.5em 2em 1.5em; color: #222; }
+h1 { font-size: 1.4em; margin: 0.6em 0 0.3em 0; }
+h2 { font-size: 1.15em; border-bottom: 1px solid #ccc; margin-top: 1.6em; }
+table { border-collapse: collapse; font-size: 0.9em; }
+td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left; }
+img { max-width: 100%; }
+pre { background: #f4f4f4; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
+#noe-errors { color: #b00; white-space: pre; }
+.chip { display: inline-block; width: 0.8em; height: 0.8em; margin-right: 0.4em; }
+nav a { margin-right: 1em; }
+</style>"""
+
+
+def _png_tag(path: Path, alt: str) -> str:
+    data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+
+
+def _summary_rows(summary: dict) -> str:
+    rows = []
+    for k, v in summary.items():
+        if k == "events":
+            continue
+        if isinstance(v, float):
+            v = f"{v:.4g}"
+        elif isinstance(v, dict):
+            v = json.dumps(v)
+        rows.append(f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(v))}</td></tr>")
+    return "\n".join(rows)
+
+
+def _events_rows(events) -> str:
+    rows = []
+    for ev in events:
+        c = DECISION_COLOURS.get(ev.kind, "#bcbd22")
+        chip = f'<span class="chip" style="background:{c}"></span>'
+        rows.append(
+            f"<tr><td>{ev.t:.2f}</td><td>{chip}{html.escape(ev.kind)}</td>"
+            f"<td>{html.escape(str(ev.detail))}</td></tr>"
+        )
+    return "\n".join(rows)
+
+
+def plotly_js() -> str:
+    """plotly.min.js of the installed plotly package (inlined once in the page)."""
+    from plotly.offline import get_plotlyjs
+
+    return get_plotlyjs()
+
+
+def build_report_html(
+    result,
+    scene: Scene,
+    pictures: dict[str, Path],
+    snapshots: list[tuple[float, Path]],
+    params: VizParams,
+    movie: Path | None = None,
+) -> str:
+    fig = figure_3d(result, scene, params)
+    view = fig.to_html(
+        full_html=False,
+        include_plotlyjs=False,
+        div_id=DIV_ID,
+        auto_play=False,
+        default_height=f"{params.view_height_px}px",
+        default_width="100%",
+        config={"responsive": True, "displaylogo": False},
+    )
+    s = result.summary
+    name = html.escape(result.scenario_name)
+    headline = (
+        f"outcome <b>{html.escape(str(s.get('outcome', '?')))}</b>"
+        f" &middot; {float(s.get('flight_time_s', 0.0)):.1f} s flown"
+        f" &middot; {float(s.get('distance_m', 0.0)):.0f} m"
+        f" &middot; min clearance {float(s.get('min_clearance_m', float('nan'))):.2f} m"
+        f" &middot; {len(result.events)} events"
+    )
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        _ERROR_HOOK,
+        f"<title>noeflight: {name}</title>",
+        _STYLE,
+        f'<script type="text/javascript">{plotly_js()}</script>',
+        "</head><body>",
+        f"<h1>noeflight &mdash; {name}</h1>",
+        f"<p>{headline}</p>",
+        '<div id="noe-errors" hidden></div>',
+        '<nav><a href="#view3d">3D view</a><a href="#topview">top view</a>'
+        '<a href="#plots">plots</a><a href="#snapshots">snapshots</a>'
+        '<a href="#events">events</a><a href="#summary">summary</a>'
+        '<a href="#scenario">scenario</a></nav>',
+        '<h2 id="view3d">3D view</h2>',
+        "<p>Drag to rotate, scroll to zoom; Play or the slider moves the helicopter "
+        "(red: rotor disc and fuselage) along its flight.</p>",
+        view,
+        _RENDER_WATCH % DIV_ID,
+        '<h2 id="topview">Top view</h2>',
+        _png_tag(pictures["topview"], "top view"),
+        '<h2 id="plots">Plots</h2>',
+    ]
+    for key, path in pictures.items():
+        if key != "topview":
+            parts.append(f"<h3>{html.escape(key)}</h3>{_png_tag(path, key)}")
+    parts.append('<h2 id="snapshots">Snapshots</h2>')
+    if snapshots:
+        for t, path in snapshots:
+            parts.append(f"<h3>t = {t:.1f} s</h3>{_png_tag(path, f'snapshot {t:.1f} s')}")
+    else:
+        parts.append("<p>None requested (<code>--snapshots T1,T2,...</code>).</p>")
+    if movie is not None:
+        parts.append(f'<h2>Flythrough</h2><video src="{movie.name}" controls width="640"></video>')
+    parts += [
+        '<h2 id="events">Events</h2>',
+        "<table><tr><th>t (s)</th><th>kind</th><th>detail</th></tr>",
+        _events_rows(result.events),
+        "</table>",
+        '<h2 id="summary">Summary</h2>',
+        f"<table>{_summary_rows(s)}</table>",
+    ]
+    if scene.notes:
+        notes = "".join(f"<li>{html.escape(n)}</li>" for n in scene.notes)
+        parts.append(f"<h3>Notes on the pictures</h3><ul>{notes}</ul>")
+    parts += [
+        '<h2 id="scenario">Scenario</h2>',
+        f"<pre>{html.escape(result.scenario_toml)}</pre>",
+        "</body></html>",
+    ]
+    return "\n".join(parts)
+
+
+def write_outputs(
+    result,
+    out_dir,
+    *,
+    movie: bool = False,
+    scene: Scene | None = None,
+    params: VizParams | None = None,
+) -> dict[str, Path]:
+    """Every picture of one flight into ``out_dir``; returns {name: path}.
+
+    topview.png, <plot>.png (see plots.PLOTS), snapshot_<t>s.png per snapshot, report.html,
+    and flythrough.mp4 when ``movie``. The scene is rebuilt from the result when not given.
+    """
+    params = params or VizParams()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scene = scene if scene is not None else scene_from_result(result)
+    pictures: dict[str, Path] = {"topview": save_topview(result, scene, out / TOPVIEW_FILE, params)}
+    pictures.update(save_plots(result, scene, out, params))
+    snaps = []
+    for snap in result.snapshots:
+        fig = snapshot_figure(snap, params)
+        path = out / f"{snapshot_name(snap.t)}.png"
+        fig.savefig(path, dpi=params.dpi)
+        plt.close(fig)
+        snaps.append((snap.t, path))
+    files = dict(pictures)
+    files.update({path.stem: path for _, path in snaps})
+    movie_path = None
+    if movie:
+        from .movie import write_movie
+
+        movie_path = write_movie(result, scene, out / MOVIE_FILE, params)
+        files["movie"] = movie_path
+    page = build_report_html(result, scene, pictures, snaps, params, movie_path)
+    (out / REPORT_FILE).write_text(page, encoding="utf-8")
+    files["report"] = out / REPORT_FILE
+    return files
+
+
+def report_from_dir(flight_dir, out_dir=None, *, movie: bool = False) -> dict[str, Path]:
+    """The pictures and report of a saved flight folder (``FlightResult.save``), written into
+    ``out_dir`` (default: the folder itself)."""
+    from noeflight.sim.result import FlightResult
+
+    result = FlightResult.load(Path(flight_dir))
+    return write_outputs(result, out_dir if out_dir is not None else flight_dir, movie=movie)

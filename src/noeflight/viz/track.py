@@ -1,0 +1,60 @@
+"""Small pure helpers on a flight's log, shared by the pictures."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def cumulative_distance(n: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Horizontal distance flown up to each sample (m), 0 at the first."""
+    d = np.hypot(np.diff(n), np.diff(e))
+    return np.concatenate([[0.0], np.cumsum(d)])
+
+
+def interp_at(t_query, t: np.ndarray, *columns: np.ndarray) -> list[np.ndarray]:
+    """Each column linearly interpolated at the times ``t_query`` (held at the ends)."""
+    tq = np.atleast_1d(np.asarray(t_query, dtype=float))
+    return [np.interp(tq, t, c) for c in columns]
+
+
+def mode_segments(t: np.ndarray, modes) -> list[tuple[str, float, float]]:
+    """Runs of the same guidance mode: (mode, t_start, t_end), t_end the next run's start."""
+    modes = [str(m) for m in modes]
+    out: list[tuple[str, float, float]] = []
+    if not modes:
+        return out
+    start = 0
+    for i in range(1, len(modes) + 1):
+        if i == len(modes) or modes[i] != modes[start]:
+            t_end = float(t[i]) if i < len(modes) else float(t[-1])
+            out.append((modes[start], float(t[start]), t_end))
+            start = i
+    return out
+
+
+def map_bounds(
+    route_ne: np.ndarray, n: np.ndarray, e: np.ndarray, margin_m: float, min_aspect: float
+) -> tuple[float, float, float, float]:
+    """(n_min, n_max, e_min, e_max) holding the route and the finite track with a margin,
+    widened about its centre so that neither side is below ``min_aspect`` of the other (a
+    straight route would otherwise give a sliver of a map)."""
+    nn = np.concatenate([route_ne[:, 0], n[np.isfinite(n)]])
+    ee = np.concatenate([route_ne[:, 1], e[np.isfinite(e)]])
+    n0, n1 = nn.min() - margin_m, nn.max() + margin_m
+    e0, e1 = ee.min() - margin_m, ee.max() + margin_m
+    side = min_aspect * max(n1 - n0, e1 - e0)
+    if n1 - n0 < side:
+        c = 0.5 * (n0 + n1)
+        n0, n1 = c - 0.5 * side, c + 0.5 * side
+    if e1 - e0 < side:
+        c = 0.5 * (e0 + e1)
+        e0, e1 = c - 0.5 * side, c + 0.5 * side
+    return float(n0), float(n1), float(e0), float(e1)
+
+
+def grid_axis(lo: float, hi: float, cell_m: float, max_cells: int) -> np.ndarray:
+    """Sample centres from lo to hi at cell_m, coarsened so that there are at most max_cells."""
+    span = hi - lo
+    cells = max(2, min(max_cells, int(np.ceil(span / cell_m))))
+    step = span / cells
+    return lo + step * (np.arange(cells) + 0.5)
