@@ -257,3 +257,31 @@ def test_autopilot_blend_band_must_be_ordered():
     with pytest.raises(ValidationError) as info:
         scenario(autopilot={"blend_lo_mps": 5, "blend_hi_mps": 4})
     assert error_locs(info.value) == [("autopilot", "blend_lo_mps")]
+
+
+def test_docs_name_every_key_of_the_hand_written_tables():
+    from pathlib import Path
+
+    from noeflight.scenario import schema
+
+    docs = (Path(__file__).parents[1] / "docs" / "scenarios.md").read_text()
+    models = [
+        schema.Scenario,
+        schema.Flight,
+        schema.Route,
+        schema.FlatTerrain,
+        schema.HillsTerrain,
+        schema.DemTerrain,
+        schema.Tree,
+        schema.House,
+        schema.Pole,
+        schema.Wire,
+        schema.TreeRegion,
+        schema.HouseRegion,
+        schema.PoleRegion,
+        schema.Vehicle,
+        schema.Sim,
+    ]
+    keys = {(f.alias or name) for m in models for name, f in m.model_fields.items()}
+    missing = sorted(k for k in keys if f"`{k}`" not in docs and f"[{k}]" not in docs)
+    assert missing == []
