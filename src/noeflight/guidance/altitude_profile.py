@@ -13,7 +13,8 @@ Definitions used here:
 - Terrain under the body: at each sample of the path (every half cell, so no cell is skipped)
   the highest database cell that the rotor disc's footprint (a disc of radius
   ``body.half_width_m`` about the centre of gravity: the largest horizontal half-extent) touches,
-  exactly (distance from the point to the cell's square <= radius), not the cell under the centre.
+  exactly (distance from the point to the cell's square <= radius), not the cell under the centre;
+  the disc is widened by the sample step (1 m) so the samples miss nothing in between.
 - Required altitude of the lowest point (skids): that terrain + the clearance (10 ft).
   The centre-of-gravity command adds ``skid_below_cg_m``; r_zd = -(that) (down).
 - Look-ahead: ``speed x profile_lookahead_s`` along the path's bearing from the helicopter,
@@ -79,13 +80,17 @@ def footprint_heights(database, pts_ne: np.ndarray, radius_m: float) -> np.ndarr
 def terrain_along_path(
     database, p_ne, bearing_rad: float, length_m: float, radius_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(s, h): distances along the path (0 = here) and the footprint terrain there."""
+    """(s, h): distances along the path (0 = here) and the footprint terrain there.
+
+    Each sample's disc is widened by the sample step, so that it covers everything the disc
+    of ``radius_m`` touches on its way to the next sample: terrain is never attributed to a
+    sample later than where the body first meets it (the climb never starts late)."""
     ds = float(database.cell_m) / SAMPLES_PER_CELL
     n = int(math.ceil(max(length_m, 0.0) / ds)) + 1
     s = np.arange(n) * ds
     p = np.asarray(p_ne, dtype=float)[:2]
     pts = p + s[:, None] * np.array([math.cos(bearing_rad), math.sin(bearing_rad)])
-    return s, footprint_heights(database, pts, radius_m)
+    return s, footprint_heights(database, pts, radius_m + ds)
 
 
 def profile_envelope(s_m: np.ndarray, h_required_m: np.ndarray, tan_gamma_max: float) -> np.ndarray:

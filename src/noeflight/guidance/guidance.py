@@ -91,6 +91,7 @@ class _GuidanceBase:
             self.speed_mps * self.params.reference_lookahead_s,
             self.params.far_off_route_m,
             s_min=self._progress_m,
+            window_m=self.params.progress_window_m,
         )
         self._progress_m = max(self._progress_m, ref.progress_m)
         return ref

@@ -20,6 +20,10 @@ class GuidanceParams:
     # ---- Reference point prediction ----
     reference_lookahead_s: float = 4.0  # distance ahead = nominal speed x this ("a few seconds")
     far_off_route_m: float = 25.0  # beyond this the reference point leads back to the route
+    # The helicopter's closest route point is searched this far ahead of the last progress:
+    # more than it can advance along the route in a cycle or two after a detour (~1 m per
+    # cycle at 15 kt), so that a later leg passing close by (a hairpin) is not taken for it.
+    progress_window_m: float = 100.0
     # ---- 2D range map ----
     # Full circle (retuned from 200 deg): the database holds data all round ("the sector ...
     # can be wider than the field of view"), and a path that deviates up to max_deviation_deg

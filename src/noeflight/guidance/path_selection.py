@@ -50,6 +50,9 @@ from noeflight.guidance.range_map import RangeMap
 
 MODES = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
 _TINY_M = 1e-6  # a reference point closer than this is reached: the direct path is trivial
+# cos(delta) above which an azimuth counts as ahead of the path: exactly abeam (cos = 6e-17 in
+# floating point at 90 deg) is not ahead.
+_AHEAD_COS = 1e-9
 
 
 @dataclass(frozen=True)
@@ -79,6 +82,7 @@ class Selection:
 def _exit_ranges(delta: np.ndarray, length: float, half_width: float) -> np.ndarray:
     """Range at which a ray at angle ``delta`` from the path leaves the corridor; 0 behind."""
     c = np.cos(delta)
+    c = np.where(c > _AHEAD_COS, c, 0.0)
     s = np.abs(np.sin(delta))
     with np.errstate(divide="ignore", invalid="ignore"):
         side = np.where(s > 0.0, half_width / s, np.inf)
@@ -108,7 +112,7 @@ def corridor_free_length(rmap: RangeMap, bearing_rad: float, half_width_m: float
     delta = rmap.bearing_rad - bearing_rad
     along = r * np.cos(delta)
     cross = r * np.abs(np.sin(delta))
-    hit = (r < rmap.max_range_m) & (along > 0.0) & (cross < half_width_m)
+    hit = (r < rmap.max_range_m) & (along > _AHEAD_COS * r) & (cross < half_width_m)
     if not hit.any():
         return float(rmap.max_range_m)
     x = along[hit] - np.sqrt(half_width_m**2 - cross[hit] ** 2)

@@ -10,8 +10,8 @@ back to the nominal trajectory."
 
 The route is piecewise linear and horizontal (the paper's evaluation). Definitions used:
 - the helicopter's progress ``s`` is the arc length of its closest point on the route, searched
-  no earlier than a given ``s_min`` (the guidance passes the previous progress, so a route
-  that doubles back does not make the reference point jump back);
+  between a given ``s_min`` and ``s_min + window`` (the guidance passes the previous progress,
+  so a route that doubles back past itself does not make the point jump back or ahead);
 - the on-route point lies ``lookahead_m`` further along the route (around corners: the
   distance is arc length), and stops at the last waypoint;
 - beyond ``far_off_route_m`` of cross-track distance the point is pulled towards the
@@ -68,21 +68,27 @@ def point_at(route_w: np.ndarray, s_cum: np.ndarray, s: float) -> np.ndarray:
 
 
 def project_on_route(
-    route_w: np.ndarray, s_cum: np.ndarray, p_ne, s_min: float = 0.0
+    route_w: np.ndarray,
+    s_cum: np.ndarray,
+    p_ne,
+    s_min: float = 0.0,
+    s_max: float = math.inf,
 ) -> tuple[float, np.ndarray, float]:
-    """Closest point of the route's part with arc length >= s_min: (s, point, distance)."""
+    """Closest point of the route's part with arc length in [s_min, s_max]: (s, point, dist)."""
     p = np.asarray(p_ne, dtype=float)[:2]
     if len(route_w) == 1:
         return 0.0, route_w[0].copy(), float(np.hypot(*(p - route_w[0])))
     s_min = min(max(s_min, 0.0), float(s_cum[-1]))
+    s_max = max(s_max, s_min)
     a = route_w[:-1]
     d = np.diff(route_w, axis=0)
     seg_len = np.diff(s_cum)
     t_min = np.clip((s_min - s_cum[:-1]) / seg_len, 0.0, 1.0)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / seg_len**2, t_min, 1.0)
+    t_max = np.clip((s_max - s_cum[:-1]) / seg_len, 0.0, 1.0)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / seg_len**2, t_min, t_max)
     q = a + t[:, None] * d
     dist = np.hypot(*(p - q).T)
-    valid = s_cum[1:] >= s_min  # legs that end before s_min are behind
+    valid = (s_cum[1:] >= s_min) & (s_cum[:-1] <= s_max)  # legs outside the window
     dist = np.where(valid, dist, np.inf)
     k = int(np.argmin(dist))
     return float(s_cum[k] + t[k] * seg_len[k]), q[k], float(dist[k])
@@ -94,12 +100,17 @@ def reference_point(
     lookahead_m: float,
     far_off_route_m: float,
     s_min: float = 0.0,
+    window_m: float = math.inf,
 ) -> ReferencePoint:
-    """The reference point for a helicopter at ``p_ne`` (see the module docstring)."""
+    """The reference point for a helicopter at ``p_ne`` (see the module docstring).
+
+    The helicopter's closest point is searched on the route between arc lengths ``s_min`` and
+    ``s_min + window_m`` (the guidance passes its last progress and
+    ``GuidanceParams.progress_window_m``)."""
     w = route_array(route)
     s_cum = route_arc_lengths(w)
     p = np.asarray(p_ne, dtype=float)[:2]
-    s, _, dist = project_on_route(w, s_cum, p, s_min)
+    s, _, dist = project_on_route(w, s_cum, p, s_min, s_min + window_m)
     on_route = point_at(w, s_cum, s + lookahead_m)
     if dist <= far_off_route_m:
         return ReferencePoint((float(on_route[0]), float(on_route[1])), s, dist, False)

@@ -1,0 +1,155 @@
+"""2D path selection (Fig. 3) on synthetic range maps: every branch and the tie-breaks."""
+
+import math
+
+import numpy as np
+import pytest
+
+from noeflight.guidance.params import GuidanceParams
+from noeflight.guidance.path_selection import (
+    PathSelector,
+    Selection,
+    corridor_free_length,
+    corridor_is_clear,
+    select_path,
+    turning_candidates,
+)
+from noeflight.guidance.range_map import RangeMap
+
+P = GuidanceParams()
+HALF = 6.7  # body half-width (AH-1S rotor radius)
+W = HALF + P.safety_margin_m  # corridor half-width, 9.7 m
+ORIGIN = (0.0, 0.0)
+REF = (30.0, 0.0)  # reference point due north
+
+
+def rmap_with(*arcs, psi=0.0):
+    """A full-circle map (1 deg bins) with obstacles: (from_deg, to_deg, range) inclusive."""
+    m = RangeMap.clear(psi, P)
+    r = m.range_m.copy()
+    for a, b, rng in arcs:
+        for d in range(a, b + 1):
+            r[m.bin_of(math.radians(d))] = rng
+    return RangeMap(m.bearing_rad, r, m.max_range_m, m.step_rad, m.full_circle)
+
+
+def seg_dist(pt, a, b):
+    pt, a, b = (np.asarray(x, float) for x in (pt, a, b))
+    t = np.clip(np.dot(pt - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+    return float(np.hypot(*(pt - (a + t * (b - a)))))
+
+
+# ---------------------------------------------------------------- corridor ("clear path")
+def test_corridor_end_cap_reaches_length_plus_half_width():
+    m = rmap_with((0, 0, 20.0))
+    assert corridor_is_clear(m, 0.0, 10.0, W)  # reaches 19.7 m
+    assert not corridor_is_clear(m, 0.0, 10.4, W)  # reaches 20.1 m
+
+
+def test_corridor_side_uses_half_width_plus_margin():
+    # At 45 deg: cross-track = along = r / sqrt(2).
+    assert not corridor_is_clear(rmap_with((45, 45, 13.0)), 0.0, 30.0, W)  # 9.19 < 9.7
+    assert corridor_is_clear(rmap_with((45, 45, 14.0)), 0.0, 30.0, W)  # 9.90 > 9.7
+    # Abeam or behind never blocks: the helicopter is already past it.
+    assert corridor_is_clear(rmap_with((90, 90, 5.0), (180, 180, 1.0)), 0.0, 30.0, W)
+
+
+def test_free_length_is_where_the_half_width_disc_first_touches():
+    assert corridor_free_length(rmap_with((0, 0, 50.0)), 0.0, W) == pytest.approx(50.0 - W)
+    along, cross = 50.0 * math.cos(math.radians(10)), 50.0 * math.sin(math.radians(10))
+    expect = along - math.sqrt(W**2 - cross**2)
+    assert corridor_free_length(rmap_with((10, 10, 50.0)), 0.0, W) == pytest.approx(expect)
+    assert corridor_free_length(rmap_with(), 0.0, W) == P.range_map_max_m
+
+
+# ---------------------------------------------------------------- Fig. 3 branches
+def test_direct_when_clear():
+    # 50 deg at 15 m: 11.5 m to the side, outside the 9.7 m half-width.
+    sel = select_path(rmap_with((50, 70, 15.0)), ORIGIN, REF, 0.0, 0.0, None, HALF, P)
+    assert sel.mode == "direct" and sel.end_ne == REF and sel.bearing_rad == 0.0
+
+
+def test_turning_point_passes_the_edge_at_half_width_plus_margin():
+    m = rmap_with((-10, 14, 20.0))  # a wall across the direct path
+    left, right = turning_candidates(m, ORIGIN, 0.0, W, P)
+    tl, tr = left[0], right[0]
+    # Left edge at -10.5 deg (bin boundary), tangent offset asin(9.7 / 20) = 29.02 deg.
+    assert math.degrees(tl.bearing_rad) == pytest.approx(-10.5 - math.degrees(math.asin(W / 20)))
+    assert math.degrees(tr.bearing_rad) == pytest.approx(14.5 + math.degrees(math.asin(W / 20)))
+    for tp in (tl, tr):
+        assert seg_dist(tp.edge_ne, ORIGIN, tp.end_ne) == pytest.approx(W)
+        assert tp.length_m == pytest.approx(math.sqrt(20**2 - W**2) + P.turning_point_extend_m)
+
+
+def test_both_clear_ground_track_between_takes_less_deviation_from_reference():
+    m = rmap_with((-10, 14, 20.0))  # left path -39.5 deg, right path +43.5 deg
+    sel = select_path(m, ORIGIN, REF, 0.0, 0.0, None, HALF, P)
+    assert sel.left is not None and sel.right is not None
+    assert sel.mode == "turn_left"
+    assert sel.end_ne == sel.left.end_ne and sel.edge_ne == sel.left.edge_ne
+
+
+def test_both_clear_ground_track_outside_takes_less_deviation_from_ground_track():
+    m = rmap_with((-10, 14, 20.0))
+    sel = select_path(m, ORIGIN, REF, 0.0, math.radians(60.0), None, HALF, P)
+    assert sel.mode == "turn_right"  # 16.5 deg from the track, against 99.5 deg
+    sel = select_path(m, ORIGIN, REF, 0.0, math.radians(-60.0), None, HALF, P)
+    assert sel.mode == "turn_left"
+
+
+def test_both_clear_previous_choice_wins():
+    m = rmap_with((-10, 14, 20.0))
+    first = select_path(m, ORIGIN, REF, 0.0, 0.0, None, HALF, P)
+    prev = Selection("turn_right", first.right.end_ne, first.right.bearing_rad, first.right.edge_ne)
+    # Ground track between, left has less deviation, but right was chosen last cycle.
+    sel = select_path(m, ORIGIN, REF, 0.0, 0.0, prev, HALF, P)
+    assert sel.mode == "turn_right"
+    # A previous edge far from both does not count as a match.
+    far = Selection("turn_right", (0.0, 0.0), 0.0, (200.0, 200.0))
+    assert select_path(m, ORIGIN, REF, 0.0, 0.0, far, HALF, P).mode == "turn_left"
+
+
+def test_one_clear_path_is_taken():
+    # Right path (+43.5 deg) runs into an obstacle at 15 m on 30..60 deg; only left is clear.
+    m = rmap_with((-10, 14, 20.0), (30, 60, 15.0))
+    sel = select_path(m, ORIGIN, REF, 0.0, math.radians(60.0), None, HALF, P)
+    assert sel.right is None and sel.mode == "turn_left"
+    # Mirror: block the left, keep the right.
+    m = rmap_with((-10, 14, 20.0), (-60, -30, 15.0))
+    sel = select_path(m, ORIGIN, REF, 0.0, math.radians(-60.0), None, HALF, P)
+    assert sel.left is None and sel.mode == "turn_right"
+
+
+def test_paths_beyond_max_deviation_are_not_searched():
+    # Wall over -60..60 deg: edge paths at -60.5-29 = -89.5 deg and +89.5 deg, beyond 75 deg.
+    m = rmap_with((-60, 60, 20.0))
+    left, right = turning_candidates(m, ORIGIN, 0.0, W, P)
+    assert left == [] and right == []
+
+
+def test_hover_turn_then_contour_when_pointing_at_reference():
+    m = rmap_with((-100, 100, 20.0))  # dead end: no edge within the envelope
+    sel = select_path(m, ORIGIN, REF, math.radians(30.0), math.radians(30.0), None, HALF, P)
+    assert sel.mode == "hover_turn"
+    assert sel.end_ne == ORIGIN and sel.bearing_rad == pytest.approx(0.0)
+    # Still turning: 6 deg off is outside the 5 deg tolerance.
+    sel = select_path(m, ORIGIN, REF, math.radians(6.0), 0.0, sel, HALF, P)
+    assert sel.mode == "hover_turn"
+    # Pointing at the reference point, still no clear path: straight to it (contour flight).
+    sel = select_path(m, ORIGIN, REF, math.radians(4.0), 0.0, sel, HALF, P)
+    assert sel.mode == "contour" and sel.end_ne == REF
+    # Contour is kept while no path exists, even if the heading drifts while climbing over.
+    sel = select_path(m, ORIGIN, REF, math.radians(20.0), 0.0, sel, HALF, P)
+    assert sel.mode == "contour"
+    # A clear direct path ends it.
+    assert select_path(rmap_with(), ORIGIN, REF, 0.2, 0.0, sel, HALF, P).mode == "direct"
+
+
+def test_path_selector_remembers_previous_choice():
+    sel = PathSelector(P, HALF)
+    m = rmap_with((-10, 14, 20.0))
+    assert sel.update(m, ORIGIN, REF, 0.0, math.radians(60.0)).mode == "turn_right"
+    # Now the ground track is between the paths; the remembered right edge keeps it right.
+    assert sel.update(m, ORIGIN, REF, 0.0, 0.0).mode == "turn_right"
+    sel.reset()
+    assert sel.update(m, ORIGIN, REF, 0.0, 0.0).mode == "turn_left"
