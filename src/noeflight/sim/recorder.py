@@ -83,6 +83,14 @@ class Recorder:
     def array(self, column: str) -> np.ndarray:
         return self._data[column][: self.n]
 
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return NUMERIC_COLUMNS
+
+    def set_column(self, column: str, values: np.ndarray) -> None:
+        """Fill a whole column at the end (values computed vectorised over the flight)."""
+        self._data[column][: self.n] = values
+
     def to_table(self) -> pa.Table:
         cols = {c: pa.array(a[: self.n]) for c, a in self._data.items()}
         cols["mode"] = pa.array(list(self._mode[: self.n]), type=pa.string()).dictionary_encode()
