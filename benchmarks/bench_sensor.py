@@ -5,9 +5,11 @@ time of one sensor frame (rotation + cast + points to W), of embreex alone on th
 (the same run, interleaved), their ratio, and one database fusion of the frame's points.
 Targets (issue 3): frame within 15 % of embreex alone; a fusion under 0.3 ms.
 
-The scene uses the world engineer's builder when it provides one (``noeflight.world``), and
-otherwise triangles built here: hills as a 2.5 m height-field mesh over 800 x 800 m and 300
-cone-crowned trees with box trunks.
+The scene is the world engineer's ``build_world`` on a scenario of 300 random trees on 8 m
+hills (``FIG6_LIKE``); without ``noeflight.world``, triangles built here (hills as a 2.5 m
+height-field mesh over 800 x 800 m and 300 cone-crowned trees with box trunks). "embreex
+alone" is ``scene.run`` with the sensor's query (first hit within max_range_m) on the very
+rays of the frame, split over the same number of threads.
 """
 
 from __future__ import annotations
@@ -44,7 +46,35 @@ def hills(n, e):
     )
 
 
-def build_scene(rng: np.random.Generator) -> tuple[TriangleScene, callable]:
+FIG6_LIKE = {  # a scenario in the spec's terms: 300 random trees on hills (Fig. 6)
+    "name": "bench-fig6-like",
+    "seed": SEED,
+    "flight": {"start": [-100.0, 0.0]},
+    "route": {"waypoints": [[-100.0, 0.0], [400.0, 0.0]]},
+    "terrain": {"kind": "hills", "amplitude_m": 8.0, "wavelength_m": 250.0},
+    "region": [
+        {
+            "kind": "tree",
+            "polygon": [[-50.0, -120.0], [350.0, -120.0], [350.0, 120.0], [-50.0, 120.0]],
+            "count": N_TREES,
+            "height_m": [8.0, 15.0],
+            "crown_radius_m": [2.0, 4.0],
+            "min_spacing_m": 6.0,
+        }
+    ],
+}
+
+
+def build_scene(rng: np.random.Generator):
+    """(world, scene for embreex alone, ground height, prior height, description)."""
+    try:
+        from noeflight.world.build import build_world
+    except ImportError:
+        build_world = None
+    if build_world is not None:
+        w = build_world(FIG6_LIKE)
+        desc = f"noeflight.world: {w.n_triangles} triangles, {len(w.objects)} objects"
+        return w, w.scene, w.ground_height, w.prior.height, desc
     tris = [heightfield_triangles(hills, (-HALF_M, HALF_M), (-HALF_M, HALF_M), POSTING_M)]
     # Trees in a band ahead of the flight path (north), as in Fig. 6's regions.
     for _ in range(N_TREES):
@@ -54,7 +84,8 @@ def build_scene(rng: np.random.Generator) -> tuple[TriangleScene, callable]:
         r = rng.uniform(2.0, 4.0)
         tris.append(cone_triangles((n, e), r, g + 2.0, top))
         tris.append(box_triangles((n, e), (0.3, 0.3), g - 0.5, g + 2.0))
-    return TriangleScene(np.concatenate(tris)), hills
+    w = TriangleScene(np.concatenate(tris))
+    return w, w.scene, hills, hills, f"own triangles: {len(w.triangles)}, {N_TREES} trees"
 
 
 def median_us(samples) -> float:
@@ -63,14 +94,15 @@ def median_us(samples) -> float:
 
 def main() -> None:
     rng = np.random.default_rng(SEED)
-    world, prior = build_scene(rng)
-    print(f"scene: {len(world.triangles)} triangles, {N_TREES} trees")
+    world, scene, ground, prior, desc = build_scene(rng)
+    print(f"scene: {desc}")
     prm = SensorParams()
+    tfar = np.float32(prm.max_range_m)  # the sensor's query: first hit within max range
     poses = []
     for k in range(FRAMES):
         n = -100.0 + 5.0 * k
         e = 10.0 * math.sin(k / 7.0)
-        h = float(hills(n, e)) + 4.0
+        h = float(ground(n, e)) + 4.0
         psi = 0.2 * math.sin(k / 5.0)
         R = quat_to_dcm(euler_to_quat(0.03 * math.sin(k), -0.05, psi))
         poses.append((np.array([n, e, -h]), R))
@@ -88,18 +120,20 @@ def main() -> None:
             if pool is None:
 
                 def alone(o=o, d=d):
-                    return world.scene.run(o, d, query="DISTANCE")
+                    out = np.full(len(o), tfar, dtype=np.float32)
+                    return scene.run(o, d, dists=out, query="DISTANCE")
             else:
                 cuts = np.linspace(0, len(o), threads + 1).astype(int)
 
                 def alone(o=o, d=d, cuts=cuts, pool=pool, threads=threads):
-                    parts = pool.map(
-                        lambda k: world.scene.run(
-                            o[cuts[k] : cuts[k + 1]], d[cuts[k] : cuts[k + 1]], query="DISTANCE"
-                        ),
-                        range(threads),
-                    )
-                    return np.concatenate(list(parts))
+                    out = np.full(len(o), tfar, dtype=np.float32)
+
+                    def run(k):
+                        a, b = cuts[k], cuts[k + 1]
+                        scene.run(o[a:b], d[a:b], dists=out[a:b], query="DISTANCE")
+
+                    list(pool.map(run, range(threads)))
+                    return out
 
             for _ in range(REPEAT):
                 t0 = time.perf_counter()

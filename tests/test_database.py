@@ -327,8 +327,8 @@ class KnownWorld:
         k = np.arange(self.prior.z.shape[0]) * self.prior.posting + self.prior.x0
         self.prior.z = _hills(k[:, None], k[None, :])
 
-    def cast_rays(self, o, d, threads=1):
-        return self.scene.cast_rays(o, d, threads=threads)
+    def cast_rays(self, o, d, threads=1, max_range_m=np.inf):
+        return self.scene.cast_rays(o, d, threads=threads, max_range_m=max_range_m)
 
     def _terrain_samples(self, n_lo, e_lo, size, k=9):
         t = np.linspace(0.0, size, k)
@@ -433,3 +433,81 @@ def quat_to_dcm_321(phi, theta, psi):
     from noeflight.frames import euler_to_quat, quat_to_dcm
 
     return quat_to_dcm(euler_to_quat(phi, theta, psi))
+
+
+REAL_SCENE = {  # the scenario's own terms: hills, trees (both crown shapes), a house, a pole
+    "name": "database-flight",
+    "seed": 3,
+    "flight": {"start": [-80.0, 0.0]},
+    "route": {"waypoints": [[-80.0, 0.0], [400.0, 0.0]]},
+    "terrain": {"kind": "hills", "amplitude_m": 5.0, "wavelength_m": 250.0},
+    "tree": [
+        {"at": [90.0, -14.0], "height_m": 12.0, "crown_radius_m": 3.0},
+        {"at": [130.0, 16.0], "height_m": 9.0, "crown_radius_m": 2.5, "crown_shape": "cone"},
+        {"at": [250.0, -12.0], "height_m": 14.0, "crown_radius_m": 3.5},
+    ],
+    "house": [{"at": [60.0, 20.0], "size_m": [12.0, 8.0], "height_m": 7.0, "heading_deg": 30.0}],
+    "pole": [{"at": [200.0, 8.0], "height_m": 10.0}],
+}
+
+
+@pytest.mark.slow
+def test_flight_over_the_real_world_matches_its_surface_height():
+    """The same flight over the world engineer's World, checked against World.surface_height
+    sub-sampled on a 9 x 9 grid of each seen cell (edges included).
+
+    Bound: min of the ground <= stored <= max of surface_height over the cell, each widened
+    by what the triangles may differ from the true shapes (the World's stated mesh
+    tolerances) and by what the 0.25 m sub-sampling may miss of the true max (the largest
+    step between neighbouring sub-samples in the cell).
+    """
+    from noeflight.frames import euler_to_quat, quat_to_dcm
+    from noeflight.sensing.params import SensorParams
+    from noeflight.sensing.rangefinder import RangeSensor
+    from noeflight.world.build import build_world
+
+    w = build_world(REAL_SCENE, extent_margin_m=400.0)
+    prm = SensorParams()
+    sensor = RangeSensor(prm, w, np.random.default_rng(0))
+    speed = 15 * 1852 / 3600
+    p0 = np.array([-80.0, 0.0])
+    db = InertialDatabase(w.prior.height, p0)
+    R = quat_to_dcm(euler_to_quat(0.0, np.radians(-3.0), 0.0))
+    n_shifts = 0
+    for k in range(int(55 * prm.rate_hz)):
+        ne = p0 + np.array([speed * k / prm.rate_hz, 0.0])
+        h = float(w.ground_height(ne[0], ne[1])) + 4.0
+        n_shifts += len(db.recenter(ne))
+        db.fuse(sensor.scan(np.array([ne[0], ne[1], -h]), R).points_W)
+    assert n_shifts == 4  # north across 0, 100, 200 and 300 m
+
+    n0, e0 = db.origin_ne
+    ii, jj = np.nonzero(db.seen)
+    stored = db.heights[ii, jj].astype(float)
+    t = np.linspace(0.0, CELL, 9)
+    nn = (n0 + CELL * ii)[:, None, None] + t[None, :, None] + 0 * t[None, None, :]
+    ee = (e0 + CELL * jj)[:, None, None] + 0 * t[None, :, None] + t[None, None, :]
+    surf = w.surface_height(nn, ee)
+    ground = w.ground_height(nn, ee)
+    step = np.maximum(
+        np.abs(np.diff(surf, axis=1)).max(axis=(1, 2)),
+        np.abs(np.diff(surf, axis=2)).max(axis=(1, 2)),
+    )
+    mesh_tol = max(o.mesh_tolerance_m for o in w.objects) + w.terrain_mesh_error_m + 1e-3
+    top = surf.max(axis=(1, 2))
+    low = ground.min(axis=(1, 2))
+    assert (stored <= top + step + mesh_tol).all()
+    assert (stored >= low - w.terrain_mesh_error_m - 1e-3).all()
+    # Open terrain: within the cell's relief of its highest point, mostly within centimetres.
+    bare = (surf == ground).all(axis=(1, 2))
+    assert bare.sum() > 0.9 * len(ii)
+    gap = top[bare] - stored[bare]
+    assert (gap <= top[bare] - low[bare] + w.terrain_mesh_error_m + 1e-3).all()
+    assert np.median(np.abs(gap)) < 0.05
+    # Every object's top is in the database, less at most one ray spacing (and its mesh).
+    for o in w.objects:
+        n, e = o.spec.at
+        top_o = o.ground_m + o.spec.height_m
+        near = np.hypot(n0 + CELL * ii + 1 - n, e0 + CELL * jj + 1 - e) < 8.0
+        best = stored[near].max()
+        assert top_o - 0.5 <= best <= top_o + o.mesh_tolerance_m + 1e-3, (o.spec, best, top_o)

@@ -213,3 +213,58 @@ def test_two_threads_give_the_same_image():
     np.testing.assert_array_equal(a.ranges, b.ranges)
     np.testing.assert_array_equal(a.points_W, b.points_W)
     assert a.valid.sum() > 5000
+
+
+def test_real_world_pole_on_flat_ground():
+    """The world engineer's World: a 0.5 m telephone pole 40 m away, 15 deg right of the
+    heading; its pixels and ranges against the analytic cylinder (mesh within 1 % of r)."""
+    from noeflight.world.obstacles import Pole
+    from noeflight.world.terrain import FlatTerrain
+    from noeflight.world.world import World
+
+    P, fov, ld, psi, beta = 128, 60.0, 10.0, -40.0, 15.0
+    prm = SensorParams(pixels=P, fov_deg=fov, look_down_deg=ld)
+    H, D, r, top = 4.0, 40.0, 0.5, 10.0
+    R = R_of(0.0, ld, psi)  # pitched up by the look-down: the boresight is level
+    p_W = np.array([20.0, -30.0, -H])
+    terrain = FlatTerrain(0.0)
+    EXTENT = (-400.0, 400.0, -400.0, 400.0)  # the ground within max range is all meshed
+    bare = World(terrain, [], EXTENT)
+    o = RangeSensor(prm, bare, np.random.default_rng(0)).origin_W(p_W, R)
+    h_s = -o[2]
+    brg = math.radians(psi + beta)
+    at = (float(o[0] + D * math.cos(brg)), float(o[1] + D * math.sin(brg)))
+    world = World(terrain, [Pole(at, top, r).solid(terrain)], EXTENT)
+    fr = RangeSensor(prm, world, np.random.default_rng(0)).scan(p_W, R)
+    fr0 = RangeSensor(prm, bare, np.random.default_rng(0)).scan(p_W, R)
+
+    f, u, v = sensor_plane(P, fov)
+    dlt = np.arctan(u / f) - math.radians(beta)
+    el = np.arctan2(-v, np.sqrt(f * f + u * u))
+    off = D * np.sin(dlt)  # the ray's horizontal miss distance from the axis
+    horiz = D * np.cos(dlt) - np.sqrt(np.clip(r * r - off * off, 0.0, None))
+    z_hit = h_s + horiz * np.tan(el)
+    on_pole = (np.abs(off) < r) & (z_hit >= 0.0) & (z_hit <= top)
+    r_ground = np.where(el < 0, h_s / np.sin(np.where(el < 0, -el, 1.0)), np.inf)
+    expect = np.minimum(np.where(on_pole, horiz / np.cos(el), np.inf), r_ground)
+    expect = np.where(expect <= prm.max_range_m, expect, np.inf)
+    # Away from the silhouette (the 16-sided mesh is within 5 mm of the cylinder).
+    clear = (np.abs(np.abs(off) - r) > 0.03) & (np.abs(z_hit - top) > 0.03)
+    np.testing.assert_allclose(fr.ranges[clear], expect[clear], rtol=1e-4, atol=0.03)
+    seen_pole = ~np.isclose(fr.ranges, fr0.ranges, rtol=1e-4)
+    np.testing.assert_array_equal(seen_pole[clear], on_pole[clear])
+    # Columns from the bearing: u = f tan 15 = 29.70 puts the axis at column 93.2; the pole's
+    # half-width asin(0.5 / 40) = 0.72 deg is 1.39 px: centres 91.8..94.6 -> 92, 93, 94.
+    cols = np.unique(np.nonzero(seen_pole)[1])
+    np.testing.assert_array_equal(cols, [92, 93, 94])
+    # Rows of column 93: from the top's elevation atan((10 - h_s) / d) to the base's
+    # atan(-h_s / d), d the horizontal distance to the hit (39.5 m); row centres at
+    # v = -hypot(f, u) tan(el) below the image centre (row 63.5).
+    u93 = 93 + 0.5 - P / 2
+    off93 = D * math.sin(math.atan(u93 / f) - math.radians(beta))
+    d_h = D * math.cos(math.atan(u93 / f) - math.radians(beta)) - math.sqrt(r * r - off93**2)
+    g = math.hypot(f, u93)
+    i_top = P / 2 - 0.5 - g * (top - h_s) / d_h  # 47.49
+    i_bot = P / 2 - 0.5 + g * h_s / d_h  # 76.53
+    rows = np.nonzero(seen_pole[:, 93])[0]
+    np.testing.assert_array_equal(rows, np.arange(math.ceil(i_top), math.floor(i_bot) + 1))

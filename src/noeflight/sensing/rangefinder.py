@@ -62,8 +62,15 @@ from noeflight.sensing.params import SensorParams
 class RayCaster(Protocol):
     """What the sensor needs of the world (``noeflight.world.World`` provides it)."""
 
-    def cast_rays(self, origins_W: np.ndarray, dirs_W: np.ndarray, threads: int = 1) -> np.ndarray:
-        """Distances (N,) float32 to the first hit along unit rays, ``np.inf`` when none."""
+    def cast_rays(
+        self,
+        origins_W: np.ndarray,
+        dirs_W: np.ndarray,
+        threads: int = 1,
+        max_range_m: float = np.inf,
+    ) -> np.ndarray:
+        """Distances (N,) float32 to the first hit along unit rays, ``np.inf`` when none
+        within ``max_range_m`` (Embree's tfar: traversal stops there)."""
         ...
 
 
@@ -200,7 +207,12 @@ class RangeSensor:
         o32 = o_W.astype(np.float32)  # the rays start here: the points too
         _rays_W(self.dirs_B, R_WB.astype(np.float32), o32, self._dirs_W, self._origins)
         dist = np.asarray(
-            self.world.cast_rays(self._origins, self._dirs_W, threads=self.threads),
+            self.world.cast_rays(
+                self._origins,
+                self._dirs_W,
+                threads=self.threads,
+                max_range_m=self.params.max_range_m,
+            ),
             dtype=np.float32,
         )
         ranges = np.empty(P * P, dtype=np.float32)

@@ -1,9 +1,10 @@
 """Small triangle scenes for the sensing tests and benchmark.
 
 A stand-in for ``noeflight.world.World`` with the same ray-casting contract
-(``cast_rays(origins_W, dirs_W, threads=1) -> (N,) float32``, ``np.inf`` when nothing is
-hit), built directly on embreex from a few triangles, plus analytic ``surface_height`` for
-the shapes it can hold. It is not a world model: scenes are whatever the caller builds.
+(``cast_rays(origins_W, dirs_W, threads=1, max_range_m=inf) -> (N,) float32``, ``np.inf``
+when nothing is hit), built directly on embreex from the triangles a test places exactly
+where it wants them (a plane, a box, a cone), so that expected images can be worked out
+by hand. It is not a world model: scenes are whatever the caller builds.
 """
 
 from __future__ import annotations
@@ -25,20 +26,32 @@ class TriangleScene:
         mesh_construction.TriangleMesh(self.scene, self.triangles)
         self._pool: ThreadPoolExecutor | None = None
 
-    def _run(self, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    def _run(self, origins: np.ndarray, dirs: np.ndarray, tfar: float) -> np.ndarray:
+        if np.isfinite(tfar):
+            d = np.full(len(origins), tfar, dtype=np.float32)
+            self.scene.run(origins, dirs, dists=d, query="DISTANCE")
+            d[d >= np.float32(tfar)] = np.inf
+            return d
         d = self.scene.run(origins, dirs, query="DISTANCE")
-        return np.where(d >= EMBREE_MISS, np.float32(np.inf), d).astype(np.float32)
+        d[d >= EMBREE_MISS] = np.inf
+        return d
 
-    def cast_rays(self, origins_W: np.ndarray, dirs_W: np.ndarray, threads: int = 1) -> np.ndarray:
+    def cast_rays(
+        self,
+        origins_W: np.ndarray,
+        dirs_W: np.ndarray,
+        threads: int = 1,
+        max_range_m: float = np.inf,
+    ) -> np.ndarray:
         o = np.ascontiguousarray(origins_W, dtype=np.float32)
         d = np.ascontiguousarray(dirs_W, dtype=np.float32)
         if threads <= 1 or len(o) < 2 * threads:
-            return self._run(o, d)
+            return self._run(o, d, max_range_m)
         if self._pool is None or self._pool._max_workers != threads:
             self._pool = ThreadPoolExecutor(max_workers=threads)
         cuts = np.linspace(0, len(o), threads + 1).astype(int)
         parts = self._pool.map(
-            lambda k: self._run(o[cuts[k] : cuts[k + 1]], d[cuts[k] : cuts[k + 1]]),
+            lambda k: self._run(o[cuts[k] : cuts[k + 1]], d[cuts[k] : cuts[k + 1]], max_range_m),
             range(threads),
         )
         return np.concatenate(list(parts))
