@@ -9,14 +9,16 @@ Every command gets that handling from ``NoeGroup``: a command added with ``@app.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import click
 import typer
 from typer.core import TyperGroup
 
 from noeflight import __version__
-from noeflight.scenario.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from noeflight.scenario.errors import ScenarioError
 
 EXIT_REFUSED = 2  # cli.md: usage or scenario error (click's own usage errors exit 2 too)
 
@@ -35,6 +37,10 @@ class NoeGroup(TyperGroup):
     """
 
     def invoke(self, ctx: click.Context) -> Any:
+        # Imported here, not at the top: importing the scenario package imports the parameter
+        # dataclasses' packages (guidance, ...), which `noe --version` and `--help` need not.
+        from noeflight.scenario.errors import ScenarioError
+
         try:
             return super().invoke(ctx)
         except ScenarioError as exc:
