@@ -285,3 +285,15 @@ def test_docs_name_every_key_of_the_hand_written_tables():
     keys = {(f.alias or name) for m in models for name, f in m.model_fields.items()}
     missing = sorted(k for k in keys if f"`{k}`" not in docs and f"[{k}]" not in docs)
     assert missing == []
+
+
+def test_models_built_in_python_resolve_the_same_defaults():
+    from noeflight.scenario.schema import Flight, Route
+
+    route = Route(waypoints=((3.0, 4.0), (100.0, 0.0)))
+    s = Scenario(name="py", route=route, flight=Flight(speed_kt=20))
+    assert s.flight.start == (3.0, 4.0) and s.flight.speed_kt == 20.0
+    assert Scenario(name="py", route=route).flight.start == (3.0, 4.0)
+    assert s == scenario(
+        name="py", route={"waypoints": [[3, 4], [100, 0]]}, flight={"speed_kt": 20}
+    )

@@ -149,6 +149,37 @@ def check(
     )
 
 
+@app.command()
+def campaign(
+    spec: Annotated[str, typer.Argument(help="The campaign spec (TOML), see cli.md.")],
+    out: Annotated[
+        str, typer.Option("--out", help="Output folder; running again into it resumes.")
+    ],
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", help="Local worker processes [default: the cores].", min=1),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="Hand the flights to a running Dask scheduler (e.g. tcp://host:8786).",
+        ),
+    ] = None,
+    keep_flights: Annotated[
+        bool, typer.Option("--keep-flights", help="Also write each flight's folder.")
+    ] = False,
+) -> None:
+    """Many flights (Monte Carlo), in parallel and resumable: DIR/results.parquet, summary.md.
+
+    Flights that fail are recorded (status, error) and the campaign goes on; exit 0.
+    """
+    from noeflight.campaign import run_campaign
+
+    run_campaign(spec, out, workers=workers, scheduler=scheduler, keep_flights=keep_flights)
+
+
 def _world_builder() -> Any:
     """``noeflight.world.build.build_world``, or None while that module does not exist."""
     try:

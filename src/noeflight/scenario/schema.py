@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 import typing
 from collections.abc import Iterable
 from pathlib import Path
@@ -554,7 +555,7 @@ def _strict(tp: Any) -> Any:
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if origin is tuple:
         return tuple[tuple(_strict(a) if a is not Ellipsis else a for a in args)]  # type: ignore[misc]
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+    if origin in (typing.Union, types.UnionType):
         return typing.Union[tuple(_strict(a) for a in args)]  # noqa: UP007
     return tp
 
@@ -654,12 +655,17 @@ class Scenario(_Model):
         terrain = data.get("terrain")
         if isinstance(terrain, dict) and "kind" not in terrain:
             data["terrain"] = {"kind": "flat", **terrain}  # the default terrain is flat
-        flight = data.setdefault("flight", {})
-        route = data.get("route")
-        if isinstance(flight, dict) and "start" not in flight and isinstance(route, dict):
-            waypoints = route.get("waypoints")
-            if isinstance(waypoints, list | tuple) and waypoints and _is_point(waypoints[0]):
+        # flight.start defaults to the first waypoint (from a file's dict, or from models
+        # passed in Python).
+        flight, route = data.setdefault("flight", {}), data.get("route")
+        waypoints = route.get("waypoints") if isinstance(route, dict) else None
+        if isinstance(route, Route):
+            waypoints = route.waypoints
+        if isinstance(waypoints, list | tuple) and waypoints and _is_point(waypoints[0]):
+            if isinstance(flight, dict) and "start" not in flight:
                 data["flight"] = {**flight, "start": waypoints[0]}
+            elif isinstance(flight, Flight) and flight.start is None:
+                data["flight"] = flight.model_copy(update={"start": tuple(waypoints[0])})
         return data
 
     @model_validator(mode="after")
