@@ -16,7 +16,7 @@ G = 9.80665
 
 
 def test_eqs_1_to_4_inside_envelope():
-    # tau_v = 2.5, k_r = 0.64, k_v = 1.44 (defaults). Helicopter at p = (10, 20, -30) (30 m up),
+    # tau_v = 2.5, k_r = 0.64, k_v = 1.44 (set here). Helicopter at p = (10, 20, -30) (30 m up),
     # v = (3, 0, 0.5). Path end (10 + 30, 20 + 40): Delta r_H = (30, 40), ||.|| = 50.
     # V_d = 5: Eq. (1) v_Hd = 5 (0.6, 0.8) = (3, 4).
     # gamma_d = atan(0.2): Eq. (2) v_zd = -5 * 0.2 = -1 (climbing 1 m/s).
@@ -25,7 +25,8 @@ def test_eqs_1_to_4_inside_envelope():
     #   = -1.28 - 2.16 - 9.80665 = -13.24665.
     # Envelope (A_max 12.5): -a_zd > A_max -> a_zc = -12.5, horizontal limit
     # min(sqrt(0), ...) = 0, so a_Hc would be cut; use a larger A_max to stay inside:
-    p = AutopilotParams(a_max_mps2=20.0)
+    gains = dict(tau_v_s=2.5, k_r=0.64, k_v=1.44)
+    p = AutopilotParams(a_max_mps2=20.0, **gains)
     cmd = PathCommand(end_ne=(40.0, 60.0), speed_mps=5.0, gamma_rad=math.atan(0.2), r_zd_m=-32.0)
     out = slow_loop(cmd, np.array([10.0, 20.0, -30.0]), np.array([3.0, 0.0, 0.5]), p)
     np.testing.assert_allclose(out.v_Hd_W, [3.0, 4.0], rtol=1e-12)
@@ -37,7 +38,7 @@ def test_eqs_1_to_4_inside_envelope():
     # With the default A_max = 12.5 the vertical takes it all (Step 1) and nothing is left
     # for the horizontal: a_c = (0, 0, -12.5).
     out = slow_loop(
-        cmd, np.array([10.0, 20.0, -30.0]), np.array([3.0, 0.0, 0.5]), AutopilotParams()
+        cmd, np.array([10.0, 20.0, -30.0]), np.array([3.0, 0.0, 0.5]), AutopilotParams(**gains)
     )
     np.testing.assert_allclose(out.a_c_W, [0.0, 0.0, -12.5], atol=1e-12)
 
@@ -62,26 +63,42 @@ def test_path_feeder_carrot_slope_and_stop():
 
     # Legs: (0,0,h=10) -> (100,0,h=10) -> (100,100,h=20). Speed 5 m/s, look-ahead 4 s = 20 m.
     wp = np.array([[0.0, 0.0, 10.0], [100.0, 0.0, 10.0], [100.0, 100.0, 20.0]])
-    f = PathFeeder(wp, 5.0, PathFeederParams(lookahead_s=4.0, stop_time_s=4.0))
+    # (The progress-rate limit is lifted here: these positions jump tens of metres apart.)
+    V0 = np.zeros(3)
+    fp = PathFeederParams(lookahead_s=4.0, stop_time_s=4.0, progress_rate_floor_mps=1e9)
+    f = PathFeeder(wp, 5.0, fp)
     # At (30, 2, -10): projection s = 30 on leg 0, carrot at s = 50 -> (50, 0); level leg:
     # gamma 0, r_zd = -10; remaining 170 m -> V_d = min(5, 170/4) = 5.
-    c = f.update(np.array([30.0, 2.0, -10.0]))
+    c = f.update(np.array([30.0, 2.0, -10.0]), V0)
     assert c.end_ne == pytest.approx((50.0, 0.0))
     assert (c.gamma_rad, c.r_zd_m, c.speed_mps) == pytest.approx((0.0, -10.0, 5.0))
     assert f.cross_track_m(np.array([30.0, 2.0, -10.0])) == pytest.approx(2.0)
     # At (95, 0): s = 95, carrot at s = 115 -> 15 m along leg 1: (100, 15).
-    c = f.update(np.array([95.0, 0.0, -10.0]))
+    c = f.update(np.array([95.0, 0.0, -10.0]), V0)
     assert c.end_ne == pytest.approx((100.0, 15.0))
     # At (99, 40): on leg 1, s = 140 (projection (100, 40)); climb 10 m over 100 m:
     # gamma = atan(0.1), h(s) = 10 + 0.4 * 10 = 14 -> r_zd = -14; remaining 60 -> V_d = 5.
-    c = f.update(np.array([99.0, 40.0, -14.0]))
+    c = f.update(np.array([99.0, 40.0, -14.0]), V0)
     assert c.end_ne == pytest.approx((100.0, 60.0))
     assert c.gamma_rad == pytest.approx(math.atan(0.1))
     assert c.r_zd_m == pytest.approx(-14.0)
     # Near the end, (100, 92): remaining 8 m -> V_d = 8 / 4 = 2, carrot clamped to the end.
-    c = f.update(np.array([100.0, 92.0, -19.2]))
+    c = f.update(np.array([100.0, 92.0, -19.2]), V0)
     assert c.speed_mps == pytest.approx(2.0)
     assert c.end_ne == pytest.approx((100.0, 100.0))
     # Progress never goes back: returning to (30, 0) keeps s on leg 1.
-    f.update(np.array([30.0, 0.0, -10.0]))
+    f.update(np.array([30.0, 0.0, -10.0]), V0)
     assert f.s_m >= 192.0
+
+
+def test_path_feeder_progress_rate_limit():
+    from noeflight.control.path_feeder import PathFeeder, PathFeederParams
+
+    # Progress may advance at most (1.0 x |v_H| + 1 m/s) x period per update: with
+    # v_H = 5 m/s and period 0.05 s that is 0.3 m, even if the projection jumps 50 m.
+    wp = np.array([[0.0, 0.0, 10.0], [100.0, 0.0, 10.0]])
+    f = PathFeeder(wp, 5.0, PathFeederParams(), period_s=0.05)
+    f.update(np.array([50.0, 0.0, -10.0]), np.array([5.0, 0.0, 0.0]))
+    assert f.s_m == pytest.approx(0.3)
+    f.update(np.array([50.0, 0.0, -10.0]), np.array([5.0, 0.0, 0.0]))
+    assert f.s_m == pytest.approx(0.6)

@@ -105,8 +105,9 @@ def envelope_core(
                 hard_limit = True
             else:
                 # Case 1 part 2 (Fig. 5b): k_2 <= 0 <= k_1 < 1, take k_1 (Eq. 15, + root).
-                # (min: k_1 < 1 holds exactly since Step 2 refused k = 1; guard rounding.)
-                k = min((dot + math.sqrt(max(delta2, 0.0))) / n2, 1.0)
+                # (0 <= k_1 < 1 holds exactly, ||v_H|| <= V_Hmax and Step 2 refused k = 1;
+                # the clip guards rounding.)
+                k = min(max((dot + math.sqrt(max(delta2, 0.0))) / n2, 0.0), 1.0)
                 case = 2
         else:
             if delta2 < 0.0:

@@ -42,7 +42,11 @@ the same equations give the attitude with the nose on ``psi_h``. Between
 ``blend_lo_mps`` and ``blend_hi_mps`` of horizontal speed the frame is blended
 continuously: ``chi_ref = psi_h + s wrap(chi - psi_h)``, ``gamma_ref = s gamma`` with the
 smoothstep weight ``s`` (0 below, 1 above). So the heading follows the ground track in
-forward flight and is commanded directly in hover.
+forward flight and is commanded directly in hover. The autopilot passes the previous
+reference heading as ``psi_h`` and limits the change of ``chi_ref`` per step (a rate limit):
+when the velocity swings round at low speed (a reversal passes through the blend band)
+the track turns faster than the yaw axis can follow, and the frame is then held behind it
+(with some sideslip) rather than whipped round.
 
 Named simplifications:
 - Still air (as the plant): the air velocity is the inertial velocity.
@@ -186,14 +190,19 @@ def tilt_moment_matrix(params: HelicopterParams) -> np.ndarray:
 
 
 @njit(cache=True)
-def force_inverse_core(P, Minv, a_c, v_W, psi_h, blend_lo, blend_hi, alpha0, phiw0, passes):
-    """Steps 1-5. Returns an array of 12:
+def force_inverse_core(
+    P, Minv, a_c, v_W, psi_h, blend_lo, blend_hi, max_turn, alpha0, phiw0, passes
+):
+    """Steps 1-5; the reference heading moves from psi_h by at most max_turn (rad).
+    Returns an array of 12:
     [phi, theta, psi, a_T, coll_pitch, alpha, phi_W, chi_ref, gamma_ref, s, a1, b1]."""
     vh = math.hypot(v_W[0], v_W[1])
     chi = math.atan2(v_W[1], v_W[0])
     gam = math.atan2(-v_W[2], vh)
     s = _smoothstep((vh - blend_lo) / (blend_hi - blend_lo))
-    chi_ref = _wrap(psi_h + s * _wrap(chi - psi_h))
+    turn = s * _wrap(chi - psi_h)
+    turn = min(max(turn, -max_turn), max_turn)
+    chi_ref = _wrap(psi_h + turn)
     gam_ref = s * gam
     # c = R_WV^T a_c, R_WV = Rz(chi_ref) Ry(gam_ref)
     cz, sz = math.cos(chi_ref), math.sin(chi_ref)
@@ -286,7 +295,13 @@ class ForceInverse:
         return (coll_pitch_rad - v.coll_bias_rad) / v.coll_gain_rad
 
     def solve_raw(
-        self, a_c_W: np.ndarray, v_W: np.ndarray, psi_h: float, alpha0=0.0, phiw0=0.0
+        self,
+        a_c_W: np.ndarray,
+        v_W: np.ndarray,
+        psi_h: float,
+        alpha0=0.0,
+        phiw0=0.0,
+        max_turn_rad: float = math.pi,
     ) -> np.ndarray:
         return force_inverse_core(
             self.P,
@@ -296,6 +311,7 @@ class ForceInverse:
             float(psi_h),
             self.blend_lo_mps,
             self.blend_hi_mps,
+            float(max_turn_rad),
             float(alpha0),
             float(phiw0),
             FORCE_INVERSE_PASSES,

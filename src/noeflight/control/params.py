@@ -11,9 +11,16 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class AutopilotParams:
     # Slow-time-scale controller, Eqs. (1)-(4)
-    tau_v_s: float = 2.5  # tau_v, horizontal velocity loop time constant, Eq. (3)
-    k_r: float = 0.64  # k_r, altitude gain (1/s^2), Eq. (4)
-    k_v: float = 1.44  # k_v, altitude-rate gain (1/s), Eq. (4)
+    # tau_v, horizontal velocity loop time constant, Eq. (3). 1.5 s (was 2.5): with the
+    # path feeder's 3 s look-ahead the cross-track mode has zeta = 0.5 sqrt(3 / 1.5) = 0.71
+    # (2.5 s gave 0.55 and a 5.8 m overshoot after 90 deg corners at 15 kt); the attitude
+    # loop (omega_f 4 rad/s) stays > 5x faster than 1 / tau_v.
+    tau_v_s: float = 1.5
+    # k_r, k_v: altitude gains of Eq. (4), (1/s^2) and (1/s). 1.0 and 2.0 (were 0.64 and
+    # 1.44): critically damped at 1 rad/s, still 4x slower than the attitude loop; the
+    # altitude error where the demo path starts to climb fell from 0.41 m to 0.32 m.
+    k_r: float = 1.0
+    k_v: float = 2.0
     # Maneuverability envelope, Eqs. (6)-(16)
     a_min_mps2: float = 2.0  # A_min: smallest thrust acceleration (not negative thrust)
     a_max_mps2: float = 12.5  # A_max: largest commanded acceleration magnitude (~1.27 g)
@@ -34,3 +41,7 @@ class AutopilotParams:
     # Hover-turn: the commanded heading (PathCommand.heading_rad) is approached at this rate
     # so that the yaw channel (about 3.7 rad/s^2 per unit pedal) is not saturated.
     hover_turn_rate_deg_s: float = 20.0
+    # The reference heading of the force inverse (track in forward flight) turns at most at
+    # this rate. A 30 deg bank at 15 kt turns at g tan(30) / 7.7 m/s = 42 deg/s; 45 deg/s
+    # binds only below that speed, where a reversal swings the velocity round.
+    max_heading_rate_deg_s: float = 45.0

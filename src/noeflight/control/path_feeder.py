@@ -22,18 +22,25 @@ from noeflight.control.command import PathCommand
 
 @dataclass(frozen=True)
 class PathFeederParams:
-    lookahead_s: float = 4.0  # look-ahead = speed x this ("a few seconds", Sec. II.A)
+    lookahead_s: float = 3.0  # look-ahead = speed x this ("a few seconds", Sec. II.A)
     min_lookahead_m: float = 5.0  # floor of the look-ahead at low speed
     stop_time_s: float = 4.0  # near the end V_d = remaining / this (first-order stop)
     # gamma_d is kept inside (-90, 90) deg (Eq. 2): a vertical leg is flown at this slope.
     max_gamma_deg: float = 80.0
+    # The progress along the path advances at most this multiple of the horizontal speed
+    # (plus the floor below): where the helicopter cuts a corner its projection would jump
+    # ahead, and with it the commanded altitude of a climbing leg; limited, r_zd stays
+    # continuous and the progress catches up within the next leg.
+    progress_rate_factor: float = 1.0
+    progress_rate_floor_mps: float = 1.0
 
 
 class PathFeeder:
     """Feeds ``PathCommand`` s along a polyline of 3D waypoints.
 
-    ``reset()`` starts at the first leg; ``update(p_W)`` returns the command for the
-    helicopter at ``p_W`` (north-east-down). Progress along the path never goes back.
+    ``reset()`` starts at the first leg; ``update(p_W, v_W)`` returns the command for the
+    helicopter at ``p_W`` with velocity ``v_W`` (north-east-down), called every
+    ``period_s``. Progress along the path never goes back.
     """
 
     def __init__(
@@ -41,6 +48,7 @@ class PathFeeder:
         waypoints_neh: np.ndarray,
         speed_mps: float,
         params: PathFeederParams = PathFeederParams(),
+        period_s: float = 0.05,
     ) -> None:
         wp = np.asarray(waypoints_neh, dtype=float)
         if wp.ndim != 2 or wp.shape[1] != 3 or wp.shape[0] < 2:
@@ -52,6 +60,7 @@ class PathFeeder:
         self.waypoints = wp
         self.speed_mps = float(speed_mps)
         self.params = params
+        self.period_s = float(period_s)
         self._s0 = np.concatenate([[0.0], np.cumsum(self._len)])  # arc length at waypoints
         self.total_length_m = float(self._s0[-1])
         self.reset()
@@ -99,9 +108,12 @@ class PathFeeder:
         r = np.asarray(p_W[:2], float) - a
         return float(abs(d[0] * r[1] - d[1] * r[0]) / self._len[self._leg])
 
-    def update(self, p_W: np.ndarray) -> PathCommand:
+    def update(self, p_W: np.ndarray, v_W: np.ndarray) -> PathCommand:
         p = self.params
-        self.s_m = self._project(np.asarray(p_W[:2], dtype=float))
+        s_proj = self._project(np.asarray(p_W[:2], dtype=float))
+        vh = math.hypot(v_W[0], v_W[1])
+        rate = p.progress_rate_factor * vh + p.progress_rate_floor_mps
+        self.s_m = min(s_proj, self.s_m + rate * self.period_s)
         self._leg = self.leg_of(self.s_m)
         lookahead = max(self.speed_mps * p.lookahead_s, p.min_lookahead_m)
         end_n, end_e, _ = self.point_at(self.s_m + lookahead)
@@ -110,7 +122,11 @@ class PathFeeder:
         slope = (self.waypoints[i + 1, 2] - self.waypoints[i, 2]) / self._len[i]
         g_lim = math.radians(p.max_gamma_deg)
         gamma = min(max(math.atan(slope), -g_lim), g_lim)
-        remaining = self.total_length_m - self.s_m
+        # Distance still to go: along the path, or straight to the last waypoint once past
+        # it (an overshoot is flown back, not ignored).
+        p_end = self.waypoints[-1, :2]
+        to_end = math.hypot(p_end[0] - p_W[0], p_end[1] - p_W[1])
+        remaining = max(self.total_length_m - self.s_m, to_end if self.s_m >= self._s0[-2] else 0.0)
         speed = min(self.speed_mps, remaining / p.stop_time_s)
         return PathCommand(
             end_ne=(end_n, end_e), speed_mps=speed, gamma_rad=gamma, r_zd_m=-h, heading_rad=None

@@ -1,0 +1,214 @@
+"""The autopilot (Sec. II.B, Fig. 2): slow loop -> force inverse -> fast loop -> stick.
+
+A two-time-scale controller: at ``slow_rate_hz`` the slow-time-scale controller (Eqs. 1-4)
+and the envelope (Eqs. 6-16) give the commanded acceleration ``a_c``, and the aerodynamic
+force inverse turns it into the attitude command and the collective; at ``fast_rate_hz`` the
+fast-time-scale controller and kinematic inverse turn the attitude command into cyclic and
+pedal. Both rates must divide the base rate of the closed loop (``sim.rates``).
+
+Heading: in forward flight the force inverse's wind frame points the nose along the air
+velocity (zero sideslip); in hover it is commanded directly. ``PathCommand.heading_rad``
+(a hover-turn) moves the commanded hover heading towards it at ``hover_turn_rate_deg_s``;
+without it the hover heading is held where the wind frame last left it.
+
+Usage (the closed loop)::
+
+    ap = Autopilot(AutopilotParams(), vehicle_params, base_rate_hz=100.0)
+    ap.reset(x0)
+    for k in range(n):
+        stick = ap.update(k, plant.x, path_command)
+        plant.step(stick)
+
+Everything a log needs is an attribute after each update: ``a_c_W``, ``a_d_W``, ``k``,
+``envelope_case``, ``v_Hd_W``, ``attitude_cmd_rad``, ``collective_cmd``, ``stick``, ...
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from noeflight.control.command import PathCommand
+from noeflight.control.envelope import EnvelopeCase
+from noeflight.control.fast_loop import euler_of_state, fast_loop_core
+from noeflight.control.force_inverse import FORCE_INVERSE_PASSES, ForceInverse, force_inverse_core
+from noeflight.control.params import AutopilotParams
+from noeflight.control.slow_loop import slow_loop_core
+from noeflight.sim.rates import RateSchedule
+from noeflight.vehicle import params as hp
+from noeflight.vehicle.model import scas_compiled
+from noeflight.vehicle.params import HelicopterParams
+from noeflight.vehicle.state import I_ACT, SL_P, SL_V
+
+TWO_PI = 2.0 * math.pi
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+class Autopilot:
+    """The autopilot with memory (hover heading, attitude command, held stick)."""
+
+    def __init__(
+        self,
+        params: AutopilotParams | None = None,
+        vehicle: HelicopterParams | None = None,
+        base_rate_hz: float = 100.0,
+    ) -> None:
+        self.params = params if params is not None else AutopilotParams()
+        self.vehicle = vehicle if vehicle is not None else hp.generic_helicopter()
+        p = self.params
+        if not (0.0 <= p.a_min_mps2 <= p.a_max_mps2):
+            raise ValueError("autopilot: need 0 <= a_min_mps2 <= a_max_mps2 (Eq. 6)")
+        if not (0.0 <= p.phi_max_deg < 90.0):
+            raise ValueError("autopilot: need phi_max_deg in [0, 90) (Eq. 7)")
+        sched = RateSchedule.build(
+            base_rate_hz,
+            {"autopilot.slow_rate_hz": p.slow_rate_hz, "autopilot.fast_rate_hz": p.fast_rate_hz},
+        )
+        self._slow_period = sched.periods["autopilot.slow_rate_hz"]
+        self._fast_period = sched.periods["autopilot.fast_rate_hz"]
+        self.dt_slow_s = 1.0 / p.slow_rate_hz
+        self.inverse = ForceInverse(self.vehicle, p.blend_lo_mps, p.blend_hi_mps)
+        self._P = self.inverse.P
+        self._Minv = self.inverse.Minv
+        self._phi_max = math.radians(p.phi_max_deg)
+        self._turn_step = math.radians(p.hover_turn_rate_deg_s) * self.dt_slow_s
+        self._max_heading_rate = math.radians(p.max_heading_rate_deg_s)
+        self._heading_step = self._max_heading_rate * self.dt_slow_s
+        self._g = self.vehicle.g_mps2
+        self.reset(None)
+
+    # ------------------------------------------------------------------ memory
+    def reset(self, x0: np.ndarray | None, heading_rad: float | None = None) -> None:
+        """Start from state x0 (or blank): attitude command = the current attitude,
+        collective = its actuator, hover heading = ``heading_rad`` or the current heading."""
+        self.a_c_W = np.array([0.0, 0.0, -self._g])
+        self.a_d_W = self.a_c_W.copy()
+        self.v_Hd_W = np.zeros(2)
+        self.v_zd_mps = 0.0
+        self.k = 1.0
+        self.envelope_case = EnvelopeCase.INSIDE
+        self.v_H_max_mps = 0.0
+        self.alpha_rad = 0.0
+        self.phi_W_rad = 0.0
+        self.wind_weight = 0.0
+        self.a_T_cmd_mps2 = self._g
+        self.attitude_cmd_rad = np.zeros(3)
+        self.attitude_rate_ff_rad_s = np.zeros(3)
+        self.collective_cmd = 0.5
+        self.stick = np.array([0.0, 0.0, 0.5, 0.0])
+        self.omega_dot_des_B = np.zeros(3)
+        self._has_cmd = False
+        if x0 is None:
+            self.hover_heading_rad = 0.0 if heading_rad is None else float(heading_rad)
+            return
+        x0 = np.ascontiguousarray(x0, dtype=np.float64)
+        phi, theta, psi = euler_of_state(x0)
+        self.hover_heading_rad = psi if heading_rad is None else float(heading_rad)
+        self.attitude_cmd_rad = np.array([phi, theta, psi])
+        self.collective_cmd = float(x0[I_ACT + 2])
+        d_long, d_lat, d_ped = scas_compiled(self._P, x0)
+        act = x0[I_ACT : I_ACT + 4]
+        self.stick = np.array([act[0] - d_long, act[1] - d_lat, act[2], act[3] - d_ped])
+
+    # ------------------------------------------------------------------ loops
+    def slow_update(self, x: np.ndarray, cmd: PathCommand) -> None:
+        """Slow loop (Eqs. 1-4, envelope) and force inverse: a_c, attitude, collective."""
+        p = self.params
+        gamma = cmd.gamma_rad
+        if not (-0.5 * math.pi < gamma < 0.5 * math.pi):
+            raise ValueError("gamma_d must be in (-90 deg, 90 deg) (Eq. 2)")
+        p_W = x[SL_P]
+        v_W = x[SL_V]
+        o = slow_loop_core(
+            float(cmd.end_ne[0]),
+            float(cmd.end_ne[1]),
+            float(cmd.speed_mps),
+            float(gamma),
+            float(cmd.r_zd_m),
+            p_W[0],
+            p_W[1],
+            p_W[2],
+            v_W[0],
+            v_W[1],
+            v_W[2],
+            p.tau_v_s,
+            p.k_r,
+            p.k_v,
+            self._g,
+            p.a_min_mps2,
+            p.a_max_mps2,
+            self._phi_max,
+        )
+        self.v_Hd_W = np.array([o[0], o[1]])
+        self.v_zd_mps = o[2]
+        self.a_d_W = np.array([o[3], o[4], o[5]])
+        self.a_c_W = np.array([o[6], o[7], o[8]])
+        self.k = o[9]
+        self.envelope_case = EnvelopeCase(o[10])
+        self.v_H_max_mps = o[11]
+        # Hover heading: towards a commanded heading at the hover-turn rate
+        if cmd.heading_rad is not None:
+            err = _wrap(float(cmd.heading_rad) - self.hover_heading_rad)
+            step = min(max(err, -self._turn_step), self._turn_step)
+            self.hover_heading_rad = _wrap(self.hover_heading_rad + step)
+        fi = force_inverse_core(
+            self._P,
+            self._Minv,
+            self.a_c_W,
+            np.ascontiguousarray(v_W),
+            self.hover_heading_rad,
+            p.blend_lo_mps,
+            p.blend_hi_mps,
+            self._heading_step,
+            self.alpha_rad,
+            self.phi_W_rad,
+            FORCE_INVERSE_PASSES,
+        )
+        if cmd.heading_rad is None:
+            # hold the heading where the (blended) wind frame left it
+            self.hover_heading_rad = float(fi[7])
+        att = np.array([fi[0], fi[1], fi[2]])
+        if self._has_cmd:
+            # Feed-forward of the heading rate only (the steady turn rate, which the fast
+            # loop would otherwise lag by 2 zeta / omega_f); roll and pitch commands are
+            # steady in a steady turn. Bounded by the heading rate limit.
+            r = _wrap(att[2] - self.attitude_cmd_rad[2]) / self.dt_slow_s
+            r = min(max(r, -self._max_heading_rate), self._max_heading_rate)
+            self.attitude_rate_ff_rad_s = np.array([0.0, 0.0, r])
+        self._has_cmd = True
+        self.attitude_cmd_rad = att
+        self.a_T_cmd_mps2 = float(fi[3])
+        self.alpha_rad = float(fi[5])
+        self.phi_W_rad = float(fi[6])
+        self.wind_weight = float(fi[9])
+        self.collective_cmd = min(max(self.inverse.collective_stick(float(fi[4])), 0.0), 1.0)
+
+    def fast_update(self, x: np.ndarray) -> np.ndarray:
+        """Fast loop and kinematic inverse: the stick for the current attitude command."""
+        p = self.params
+        stick, wdes = fast_loop_core(
+            self._P,
+            self._Minv,
+            x,
+            self.attitude_cmd_rad,
+            self.attitude_rate_ff_rad_s,
+            self.collective_cmd,
+            p.fast_omega_rad_s,
+            p.fast_zeta,
+        )
+        self.stick = stick
+        self.omega_dot_des_B = wdes
+        return stick
+
+    def update(self, tick: int, x: np.ndarray, cmd: PathCommand) -> np.ndarray:
+        """Run whichever loops are due at base tick ``tick``; returns the stick to hold."""
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if tick % self._slow_period == 0:
+            self.slow_update(x, cmd)
+        if tick % self._fast_period == 0:
+            self.fast_update(x)
+        return self.stick

@@ -1,0 +1,216 @@
+"""Open-air flights of the autopilot alone (no obstacles, no guidance): the issue-2 demo.
+
+``fly_open_air`` closes the loop autopilot + helicopter at the base rate, with the path
+commands coming from any callable (the path feeder, or a fixed command for a hover-turn),
+and returns the time history, one row per slow-loop step. ``run_open_air_demo`` flies the
+demonstration path (from hover, 15 kt, 90-degree corners, a 10 m climb, back to hover) and
+writes it as ``openair.parquet``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from noeflight.control.autopilot import Autopilot
+from noeflight.control.command import PathCommand
+from noeflight.control.params import AutopilotParams
+from noeflight.control.path_feeder import PathFeeder, PathFeederParams
+from noeflight.frames import quat_to_euler
+from noeflight.units import KT_TO_MPS, RAD_TO_DEG
+from noeflight.vehicle.model import BASE_DT_S, Helicopter, derivatives_compiled
+from noeflight.vehicle.params import HelicopterParams, generic_helicopter
+from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.trim import trim
+
+# The demonstration path: [north, east, h up] in metres. From a hover at 10 m, 150 m legs
+# joined by 90-degree corners; the second leg climbs 10 m; the flight ends in a hover over
+# the start. The paper's nominal speed is 15 kt (Sec. IV).
+DEMO_WAYPOINTS_NEH = (
+    (0.0, 0.0, 10.0),
+    (150.0, 0.0, 10.0),
+    (150.0, 150.0, 20.0),
+    (0.0, 150.0, 20.0),
+    (0.0, 0.0, 20.0),
+)
+DEMO_SPEED_KT = 15.0
+# 600 m at 7.7 m/s is 78 s; 22 s more to accelerate, round the corners and settle.
+DEMO_DURATION_S = 100.0
+
+COLUMNS = (
+    "t_s",
+    "north_m",
+    "east_m",
+    "h_m",
+    "speed_mps",
+    "vn_mps",
+    "ve_mps",
+    "vd_mps",
+    "phi_deg",
+    "theta_deg",
+    "psi_deg",
+    "p_dps",
+    "q_dps",
+    "r_dps",
+    "stick_long",
+    "stick_lat",
+    "stick_coll",
+    "stick_ped",
+    "ac_n_mps2",  # commanded acceleration a_c after the envelope (Eq. 5)
+    "ac_e_mps2",
+    "ac_d_mps2",
+    "ad_n_mps2",  # desired acceleration a_d (Eqs. 3-4)
+    "ad_e_mps2",
+    "ad_d_mps2",
+    "af_n_mps2",  # flown specific force (plant acceleration minus gravity)
+    "af_e_mps2",
+    "af_d_mps2",
+    "k_envelope",  # k of Eq. (9)
+    "envelope_case",  # control.envelope.EnvelopeCase value
+    "phi_cmd_deg",  # attitude command of the force inverse
+    "theta_cmd_deg",
+    "psi_cmd_deg",
+    "coll_cmd",
+    "wind_weight",  # force inverse: 0 heading frame, 1 wind frame
+    "path_end_n_m",
+    "path_end_e_m",
+    "h_cmd_m",  # -r_zd
+    "speed_cmd_mps",  # V_d
+)
+
+
+def hover_state(p_W=(0.0, 0.0, -10.0), heading_rad: float = 0.0, vehicle=None) -> np.ndarray:
+    """The plant's trimmed hover at p_W (north-east-down)."""
+    vehicle = vehicle if vehicle is not None else generic_helicopter()
+    return trim(vehicle, 0.0, heading_rad, p_W=p_W).x
+
+
+def fly_open_air(
+    x0: np.ndarray,
+    commands: Callable[[float, np.ndarray], PathCommand],
+    duration_s: float,
+    autopilot_params: AutopilotParams | None = None,
+    vehicle: HelicopterParams | None = None,
+) -> dict[str, np.ndarray]:
+    """Fly autopilot + plant from state x0 for duration_s; ``commands(t_s, x)`` is called at
+    every slow-loop step. Returns the time history (columns ``COLUMNS``)."""
+    vehicle = vehicle if vehicle is not None else generic_helicopter()
+    ap = Autopilot(autopilot_params, vehicle, base_rate_hz=1.0 / BASE_DT_S)
+    heli = Helicopter(vehicle)
+    heli.reset(x0)
+    ap.reset(heli.x)
+    P = heli._P
+    period = round(1.0 / (BASE_DT_S * ap.params.slow_rate_hz))
+    n = int(round(duration_s / BASE_DT_S))
+    rows = np.full((n // period + 1, len(COLUMNS)), np.nan)
+    x = heli.x
+    cmd = None
+    g = vehicle.g_mps2
+    j = 0
+    for k in range(n + 1):
+        if k % period == 0:
+            t = k * BASE_DT_S
+            cmd = commands(t, x)
+        stick = ap.update(k, x, cmd)
+        if k % period == 0:
+            xd = derivatives_compiled(x, stick, P)
+            e = quat_to_euler(np.ascontiguousarray(x[SL_Q]))
+            ec = ap.attitude_cmd_rad
+            v = x[SL_V]
+            rows[j] = (
+                t,
+                x[0],
+                x[1],
+                -x[2],
+                math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
+                v[0],
+                v[1],
+                v[2],
+                e[0] * RAD_TO_DEG,
+                e[1] * RAD_TO_DEG,
+                e[2] * RAD_TO_DEG,
+                *(x[SL_OMEGA] * RAD_TO_DEG),
+                *stick,
+                *ap.a_c_W,
+                *ap.a_d_W,
+                xd[3],
+                xd[4],
+                xd[5] - g,
+                ap.k,
+                float(ap.envelope_case),
+                ec[0] * RAD_TO_DEG,
+                ec[1] * RAD_TO_DEG,
+                ec[2] * RAD_TO_DEG,
+                ap.collective_cmd,
+                ap.wind_weight,
+                cmd.end_ne[0],
+                cmd.end_ne[1],
+                -cmd.r_zd_m,
+                cmd.speed_mps,
+            )
+            j += 1
+        if k < n:
+            x = heli.step(stick)
+    rows = rows[:j]
+    if not np.all(np.isfinite(x)):
+        raise FloatingPointError("open-air flight diverged (non-finite state)")
+    return {c: rows[:, i] for i, c in enumerate(COLUMNS)}
+
+
+def feeder_commands(feeder: PathFeeder) -> Callable[[float, np.ndarray], PathCommand]:
+    def commands(t_s: float, x: np.ndarray) -> PathCommand:
+        return feeder.update(x[SL_P], x[SL_V])
+
+    return commands
+
+
+def distance_to_polyline(points_ne: np.ndarray, waypoints_ne: np.ndarray) -> np.ndarray:
+    """Horizontal distance of each point to the nearest leg of the polyline (cross-track)."""
+    pts = np.asarray(points_ne, float)
+    wp = np.asarray(waypoints_ne, float)
+    best = np.full(len(pts), np.inf)
+    for a, b in zip(wp[:-1], wp[1:], strict=True):
+        d = b - a
+        f = np.clip(((pts - a) @ d) / (d @ d), 0.0, 1.0)
+        q = a + f[:, None] * d
+        best = np.minimum(best, np.hypot(*(pts - q).T))
+    return best
+
+
+def fly_demo(
+    autopilot_params: AutopilotParams | None = None,
+    vehicle: HelicopterParams | None = None,
+    feeder_params: PathFeederParams | None = None,
+) -> tuple[dict[str, np.ndarray], PathFeeder]:
+    """The demonstration flight (DEMO_WAYPOINTS_NEH at DEMO_SPEED_KT from a hover)."""
+    ap_params = autopilot_params if autopilot_params is not None else AutopilotParams()
+    wp = np.array(DEMO_WAYPOINTS_NEH)
+    feeder = PathFeeder(
+        wp,
+        DEMO_SPEED_KT * KT_TO_MPS,
+        feeder_params if feeder_params is not None else PathFeederParams(),
+        period_s=1.0 / ap_params.slow_rate_hz,
+    )
+    leg = wp[1, :2] - wp[0, :2]
+    x0 = hover_state((wp[0, 0], wp[0, 1], -wp[0, 2]), math.atan2(leg[1], leg[0]), vehicle)
+    log = fly_open_air(x0, feeder_commands(feeder), DEMO_DURATION_S, ap_params, vehicle)
+    pts = np.column_stack([log["north_m"], log["east_m"]])
+    log["cross_track_m"] = distance_to_polyline(pts, wp[:, :2])
+    log["alt_err_m"] = log["h_m"] - log["h_cmd_m"]
+    return log, feeder
+
+
+def run_open_air_demo(out_dir: Path) -> Path:
+    """Fly the demonstration path and write its time history to ``out_dir/openair.parquet``
+    (one row per slow-loop step; units in the column names). Returns the file's path."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    log, _ = fly_demo()
+    path = out_dir / "openair.parquet"
+    pq.write_table(pa.table(log), path)
+    return path
