@@ -9,6 +9,7 @@ Every command gets that handling from ``NoeGroup``: a command added with ``@app.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import click
@@ -149,6 +150,94 @@ def check(
     )
 
 
+DEFAULT_SCENARIO = "fig6"  # cli.md: `noe fly` flies the paper's Fig. 6 example
+
+
+def _parse_snapshots(text: str | None) -> list[float]:
+    """``--snapshots 12.5,40`` -> [12.5, 40.0]; refused (exit 2) when not numbers >= 0."""
+    from noeflight.scenario.errors import ScenarioError
+
+    if not text:
+        return []
+    times = []
+    for part in text.split(","):
+        try:
+            t = float(part)
+        except ValueError:
+            t = -1.0
+        if not (t >= 0.0):  # also refuses nan
+            raise ScenarioError(
+                [f"--snapshots: {part.strip()!r} is not a time in seconds >= 0 (e.g. 12.5,40)"]
+            )
+        times.append(t)
+    return times
+
+
+@app.command()
+def fly(
+    scenario: Annotated[
+        str, typer.Argument(help="A built-in scenario's name or a TOML file.")
+    ] = DEFAULT_SCENARIO,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Output folder (default: ./noe-out/<scenario name>/)."),
+    ] = None,
+    seed: SeedOption = None,
+    set_: SetOption = None,
+    snapshots: Annotated[
+        str | None,
+        typer.Option(
+            "--snapshots",
+            metavar="T1,T2,...",
+            help="Save the range image and the inertial database at these times (s).",
+        ),
+    ] = None,
+    movie: Annotated[
+        bool, typer.Option("--movie", help="Also render a flythrough movie (MP4, ffmpeg).")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar or table.")] = False,
+) -> None:
+    """Fly one scenario through the closed loop and write its outputs.
+
+    Writes summary.json, log.parquet, topview.png, the plots and report.html into the output
+    folder. Exit 0 whenever the flight was simulated to an end (read `outcome`).
+    """
+    from noeflight.scenario import load_scenario
+    from noeflight.sim.loop import fly as fly_scenario
+    from noeflight.viz.report import write_outputs
+    from noeflight.viz.terminal import FlightProgress, print_summary
+
+    times = _parse_snapshots(snapshots)
+    loaded = load_scenario(scenario, overrides=set_ or (), seed=seed)
+    out_dir = out if out is not None else Path("noe-out") / loaded.name
+    with FlightProgress(loaded.name, quiet=quiet) as progress:
+        result = fly_scenario(loaded, snapshots=times, progress=progress.update)
+    result.save(out_dir)
+    write_outputs(result, out_dir, movie=movie)
+    print_summary(result.summary, quiet=quiet)
+    if not quiet:
+        sm = result.summary
+        typer.echo(
+            f"{loaded.name}: {sm['outcome']} after {sm['flight_time_s']:.1f} s "
+            f"({sm['realtime_factor']:.0f}x real time); outputs in {out_dir}/"
+        )
+
+
+@app.command()
+def report(
+    flight_dir: Annotated[Path, typer.Argument(help="A flight folder written by `noe fly`.")],
+    movie: Annotated[bool, typer.Option("--movie", help="Also render the movie.")] = False,
+) -> None:
+    """Make the pictures and report.html of a saved flight folder again."""
+    from noeflight.scenario.errors import ScenarioError
+    from noeflight.viz.report import report_from_dir
+
+    if not (flight_dir / "summary.json").is_file():
+        raise ScenarioError([f"{flight_dir}: not a flight folder (no summary.json)"])
+    report_from_dir(flight_dir, movie=movie)
+    typer.echo(f"{flight_dir}: report written to {flight_dir / 'report.html'}")
+
+
 @app.command()
 def campaign(
     spec: Annotated[str, typer.Argument(help="The campaign spec (TOML), see cli.md.")],
@@ -157,7 +246,7 @@ def campaign(
     ],
     workers: Annotated[
         int | None,
-        typer.Option("--workers", help="Local worker processes [default: the cores].", min=1),
+        typer.Option("--workers", help="Local worker processes (default: the cores).", min=1),
     ] = None,
     scheduler: Annotated[
         str | None,

@@ -125,7 +125,17 @@ def plan(
     problems: list[str] = []
     out: list[PlannedFlight] = []
     seeds: dict[tuple[str, tuple[str, ...]], int] = {}
+    bad_sources: set[str] = set()
+    for src, label in zip(spec.sources, spec.source_labels, strict=True):
+        try:  # the scenario itself, before any case: a missing or broken file is said once
+            seeds[(src, ())] = int(resolver(src, ()))
+        except ScenarioError as exc:
+            bad_sources.add(src)
+            key = f"files[{spec.source_labels.index(label)}]" if spec.uses_files else "base"
+            problems += [f"{spec.path.name}: {key}: {line}" for line in exc.problems]
     for case in spec.cases():
+        if case.source in bad_sources:
+            continue
         ov = case.overrides
         try:
             if (case.source, ov) not in seeds:
