@@ -1,8 +1,9 @@
 """Range-sensor frame and database fusion on a fig6-like scene (~300 trees on hills).
 
 Run: ``.venv/bin/python benchmarks/bench_sensor.py``. Prints, per configuration, the median
-time of one sensor frame (rotation + cast + points to W), of embreex alone on the same rays
-(the same run, interleaved), their ratio, and one database fusion of the frame's points.
+(and minimum) time of one sensor frame (rotation + cast + points to W), of embreex alone on
+the same rays (the same run, interleaved pair by pair), their ratio, one database fusion of
+the frame's points, and one database shift.
 Targets (issue 3): frame within 15 % of embreex alone; a fusion under 0.3 ms.
 
 The scene is the world engineer's ``build_world`` on a scenario of 300 random trees on 8 m
@@ -36,7 +37,7 @@ N_TREES = 300  # Fig. 6 shows a few hundred trees
 HALF_M = 400.0  # scene half-extent
 POSTING_M = 2.5  # terrain mesh spacing
 FRAMES = 60  # poses timed per configuration (medians)
-REPEAT = 3  # timings per pose
+REPEAT = 5  # timing pairs per pose
 
 
 def hills(n, e):
@@ -149,14 +150,33 @@ def main() -> None:
             t_fuse.append(time.perf_counter() - t0)
             n_pts.append(len(frame.points_W))
         fr, em = median_us(t_frame), median_us(t_embree)
+        # The machine is shared: the ratio is taken pair by pair (each frame right after
+        # embreex alone on its rays), and also between the fastest of each.
+        pair = float(np.median(np.array(t_frame) / np.array(t_embree)))
+        best = min(t_frame) / min(t_embree)
         print(
-            f"threads={threads}: frame {fr:8.0f} us   embreex alone {em:8.0f} us   "
-            f"ratio {fr / em:5.3f} (target <= 1.15)   "
-            f"fusion {median_us(t_fuse):6.0f} us for {int(np.median(n_pts))} points "
-            f"(target < 300 us)"
+            f"threads={threads}: frame {fr:6.0f} us (min {min(t_frame) * 1e6:5.0f})   "
+            f"embreex alone {em:6.0f} us (min {min(t_embree) * 1e6:5.0f})   "
+            f"ratio: median of pairs {pair:5.3f}, of minima {best:5.3f} (target <= 1.15)"
+        )
+        print(
+            f"threads={threads}: fusion {median_us(t_fuse):4.0f} us (min {min(t_fuse) * 1e6:4.0f})"
+            f" for {int(np.median(n_pts))} points (target < 300 us)"
         )
         if pool is not None:
             pool.shutdown()
+
+    # One database shift (copy of the overlap + the prior on the new strips), per direction.
+    db = InertialDatabase(prior, (50.0, 50.0))
+    for name, step in (("north", (100.0, 0.0)), ("north-east", (100.0, 100.0))):
+        t = []
+        p = np.array([50.0, 50.0])
+        for _ in range(20):
+            p = p + step
+            t0 = time.perf_counter()
+            db.recenter(p)
+            t.append(time.perf_counter() - t0)
+        print(f"database shift {name}: {median_us(t):6.0f} us")
 
 
 if __name__ == "__main__":

@@ -113,19 +113,30 @@ def R_BS_of(look_down_rad: float) -> np.ndarray:
 
 @njit(cache=True)
 def _rays_W(dirs_B, R, origin, dirs_W, origins_W):
-    """dirs_W[k] = R @ dirs_B[k]; origins_W[k] = origin (float32). One pass: a broadcast
-    fill of the origins alone measured 70 us, the fused loop ~30 us for both."""
+    """dirs_W[k] = R @ dirs_B[k]; origins_W[k] = origin (float32), in one pass.
+
+    Written on the flat buffers with R and the origin in locals: measured 11 us for 16384
+    rays, against 33 us indexing the (N, 3) arrays, 60-70 us for ``np.matmul(..., out=)``
+    and 65 us for a broadcast fill of the origins alone.
+    """
+    n = dirs_B.shape[0]
+    a = dirs_B.reshape(-1)
+    b = dirs_W.reshape(-1)
+    c = origins_W.reshape(-1)
+    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+    r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
     o0, o1, o2 = origin[0], origin[1], origin[2]
-    for k in range(dirs_B.shape[0]):
-        x = dirs_B[k, 0]
-        y = dirs_B[k, 1]
-        z = dirs_B[k, 2]
-        dirs_W[k, 0] = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z
-        dirs_W[k, 1] = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z
-        dirs_W[k, 2] = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z
-        origins_W[k, 0] = o0
-        origins_W[k, 1] = o1
-        origins_W[k, 2] = o2
+    for k in range(n):
+        x = a[3 * k]
+        y = a[3 * k + 1]
+        z = a[3 * k + 2]
+        b[3 * k] = r00 * x + r01 * y + r02 * z
+        b[3 * k + 1] = r10 * x + r11 * y + r12 * z
+        b[3 * k + 2] = r20 * x + r21 * y + r22 * z
+        c[3 * k] = o0
+        c[3 * k + 1] = o1
+        c[3 * k + 2] = o2
 
 
 @njit(cache=True)
@@ -147,16 +158,20 @@ def _gate(dist, max_range, ranges, valid):
 @njit(cache=True)
 def _points(ranges, valid, noise, noise_m, dirs_W, origin, points):
     """Adds noise to the returns (clipped at 0) and forms their W points, row-major."""
+    d = dirs_W.reshape(-1)
+    q = points.reshape(-1)
+    o0, o1, o2 = origin[0], origin[1], origin[2]
+    noisy = noise_m > 0.0
     m = 0
     for k in range(ranges.shape[0]):
         if valid[k]:
             r = ranges[k]
-            if noise_m > 0.0:
+            if noisy:
                 r = max(r + noise_m * noise[m], 0.0)
                 ranges[k] = r
-            points[m, 0] = origin[0] + r * dirs_W[k, 0]
-            points[m, 1] = origin[1] + r * dirs_W[k, 1]
-            points[m, 2] = origin[2] + r * dirs_W[k, 2]
+            q[3 * m] = o0 + r * d[3 * k]
+            q[3 * m + 1] = o1 + r * d[3 * k + 1]
+            q[3 * m + 2] = o2 + r * d[3 * k + 2]
             m += 1
 
 
