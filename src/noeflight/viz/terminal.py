@@ -63,7 +63,8 @@ class FlightProgress:
                 transient=False,
             )
             self._progress.start()
-            self._task = self._progress.add_task(self.name, total=None, decisions=0)
+            # total is a placeholder until the first update() says max_time_s
+            self._task = self._progress.add_task(self.name, total=1.0, decisions=0)
         return self
 
     def update(self, t_s: float, max_time_s: float, decisions: int) -> None:

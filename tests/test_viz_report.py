@@ -1,0 +1,117 @@
+"""The output files of a flight, made from its result alone, and made again from its folder."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from noeflight.viz.params import VizParams
+from noeflight.viz.report import plotly_js, report_from_dir, write_outputs
+from noeflight.viz.scene import Tree, scene_from_result
+from noeflight.viz.synthetic import synthetic_result
+from noeflight.viz.view3d import (
+    GLYPH_HUB_ABOVE_CG_M,
+    GLYPH_NOSE_M,
+    GLYPH_RING_POINTS,
+    figure_3d,
+    glyph_points,
+    tree_proxy,
+)
+
+EXPECTED = {
+    "topview.png",
+    "altitude.png",
+    "speed.png",
+    "attitude.png",
+    "acceleration.png",
+    "sticks.png",
+    "decisions.png",
+    "report.html",
+}
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    out = tmp_path_factory.mktemp("flight")
+    result = synthetic_result(n_snapshots=2)
+    files = write_outputs(result, out)
+    return result, out, files
+
+
+def test_every_file_is_written(written):
+    result, out, files = written
+    names = {p.name for p in out.iterdir()}
+    snaps = {f"snapshot_{s.t:05.1f}s.png" for s in result.snapshots}
+    assert names == EXPECTED | snaps
+    assert {p.name for p in files.values()} == names
+
+
+def test_report_holds_events_summary_and_scenario(written):
+    result, out, _ = written
+    text = (out / "report.html").read_text(encoding="utf-8")
+    for ev in result.events:
+        assert f"<td>{ev.t:.2f}</td>" in text
+    assert "<th>outcome</th><td>reached</td>" in text
+    assert "[[tree]]" in text and "crown_radius_m = 2.5" in text
+    ours = text.replace(plotly_js(), "")  # (the bundle has a data URL of its own)
+    assert ours.count("data:image/png;base64,") == 7 + len(result.snapshots)
+
+
+def test_saved_folder_gives_the_same_report(written, tmp_path):
+    """noe report DIR: FlightResult.save, then report_from_dir, gives byte-identical files."""
+    result, out, _ = written
+    saved = tmp_path / "saved"
+    result.save(saved)
+    again = report_from_dir(saved, tmp_path / "again")
+    assert {p.name for p in again.values()} == {p.name for p in out.iterdir()}
+    for path in again.values():
+        assert path.read_bytes() == (out / path.name).read_bytes(), path.name
+
+
+def test_glyph_level_heading_east_by_hand():
+    """Level, heading 90 deg (east): the nose points east, the disc is level at the hub."""
+    r = 5.0
+    pts = glyph_points((100.0, 20.0, 3.0), 0.0, 0.0, math.pi / 2, r)  # rows (east, north, up)
+    rim, fus = pts[:GLYPH_RING_POINTS], pts[GLYPH_RING_POINTS + 1 :]
+    assert np.all(np.isnan(pts[GLYPH_RING_POINTS]))
+    np.testing.assert_allclose(rim[:, 2], 3.0 + GLYPH_HUB_ABOVE_CG_M)
+    np.testing.assert_allclose(np.hypot(rim[:, 0] - 20.0, rim[:, 1] - 100.0), r)
+    np.testing.assert_allclose(fus[0], [20.0 + GLYPH_NOSE_M, 100.0, 3.0], atol=1e-12)
+
+
+def test_glyph_banked_right_tilts_the_disc():
+    """Bank right 30 deg, heading north: the disc's right (east) edge goes down by r sin 30."""
+    r = 6.0
+    pts = glyph_points((0.0, 0.0, 0.0), math.radians(30.0), 0.0, 0.0, r)
+    rim = pts[:GLYPH_RING_POINTS]
+    east_edge = rim[np.argmax(rim[:, 0])]
+    hub_up = GLYPH_HUB_ABOVE_CG_M * math.cos(math.radians(30.0))
+    assert east_edge[2] == pytest.approx(hub_up - r * 0.5, abs=0.05)
+
+
+def test_tree_proxy_spans_ground_to_top():
+    v, f = tree_proxy(Tree(10.0, 5.0, 2.0, 12.0, 3.0))
+    assert v[:, 2].min() == pytest.approx(2.0)
+    assert v[:, 2].max() == pytest.approx(14.0)
+    crown = v[v[:, 2] == pytest.approx(11.0)]  # the crown's widest ring: top - radius
+    np.testing.assert_allclose(np.hypot(crown[:, 0] - 10.0, crown[:, 1] - 5.0), 3.0)
+    assert f.min() == 0 and f.max() == len(v) - 1
+
+
+def test_3d_view_frames_and_size_for_a_fig6_sized_flight():
+    """~1 km, 300 trees: frames capped, and the figure small beside plotly.js (4.8 MB)."""
+    result = synthetic_result(n_trees=300, length_m=1000.0)
+    scene = scene_from_result(result)
+    params = VizParams(animation_max_frames=120)
+    fig = figure_3d(result, scene, params)
+    assert len(fig.frames) == 120
+    heli = len(fig.data) - 1
+    assert all(fr.traces == (heli,) for fr in fig.frames)
+    assert fig.data[heli].name == "helicopter"
+    # the last frame puts the helicopter at the end of the track
+    last = fig.frames[-1].data[0]
+    n_end = result.column("north_m")[-1]
+    assert np.nanmean(np.asarray(last.y, dtype=float)) == pytest.approx(n_end, abs=1.0)
+    assert len(fig.to_json()) < 3e6
