@@ -40,6 +40,11 @@ flights_per_case = 3
 """
 N_FLIGHTS = 2 * 2 * 3
 WALL_COLUMNS = ("task_wall_s", "wall_time_s", "realtime_factor")
+WALL_PREFIX = "timing_"  # the real loop's per-stage wall times (summary "timing_s" table)
+
+
+def is_wall(column: str) -> bool:
+    return column in WALL_COLUMNS or column.startswith(WALL_PREFIX)
 
 
 def write_spec(tmp_path: Path, text: str = SPEC, name: str = "spec.toml") -> Path:
@@ -57,7 +62,7 @@ def run(spec, out, **kw):
 
 
 def rows_without_wall(table) -> list[dict]:
-    return [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in table.to_pylist()]
+    return [{k: v for k, v in r.items() if not is_wall(k)} for r in table.to_pylist()]
 
 
 # ----------------------------------------------------------------------------------- spec
@@ -378,6 +383,53 @@ def test_the_real_loader_validates_every_case_before_anything_flies(tmp_path):
         run(p, tmp_path / "out", resolver=scenario_base_seed)
     probs = ei.value.problems
     assert len(probs) == 3, probs
-    assert probs[0].startswith('spec.toml: case 0 (flight.speed_kt=10 guidance.law=nope): demo')
+    assert probs[0].startswith("spec.toml: case 0 (flight.speed_kt=10 guidance.law=nope): demo")
     assert "guidance.law" in probs[0]
     assert sum("flight.speed_kt: must be greater than 0" in line for line in probs) == 1
+
+
+REAL_SCENARIO = """\
+name = "campaign-short"
+seed = 5
+[flight]
+speed_kt = 15
+clearance_ft = 10
+max_time_s = 12
+[route]
+waypoints = [[0, 0], [200, 0]]
+goal_radius_m = 15
+[terrain]
+kind = "flat"
+[[tree]]
+at = [40, 1]
+height_m = 12
+crown_radius_m = 3
+"""
+
+
+@pytest.mark.slow
+def test_real_flights_through_the_pool_match_direct_calls(tmp_path):
+    from noeflight.campaign.runner import FlightTask, fly_task
+
+    (tmp_path / "short.toml").write_text(REAL_SCENARIO)
+    p = write_spec(
+        tmp_path,
+        'base = "short.toml"\nflights_per_case = 2\n[sweep]\n"guidance.law" = ["paper"]\n',
+    )
+    res = run_campaign(p, tmp_path / "out", workers=2, progress="off", keep_flights=True)
+    rows = res.table.to_pylist()
+    assert [(r["status"], r["seed"]) for r in rows] == [("ok", 5), ("ok", 6)], rows[0]["error"]
+    for r in rows:
+        assert r["scenario"] == "campaign-short"
+        assert r["outcome"] in ("reached", "collided", "timeout", "diverged")
+        assert r["flight_time_s"] <= 12.0 + 1e-9
+        assert json.loads(r["events"]) is not None
+        folder = tmp_path / "out" / "flights" / f"case000-seed{r['seed']}"
+        saved = json.loads((folder / "summary.json").read_text())
+        assert saved["min_clearance_m"] == r["min_clearance_m"]
+    # The same flight called directly, in this process: the same numbers (wall times aside).
+    src = str((tmp_path / "short.toml").resolve())
+    direct = flatten(fly_task(FlightTask("x", 0, 1, src, ('guidance.law="paper"',), 6)))
+    for k, v in direct.items():
+        if not is_wall(k):
+            assert rows[1][k] == v, k

@@ -18,6 +18,7 @@ the campaign goes on. Rows are stored as described in ``noeflight.campaign.rows`
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -48,6 +49,7 @@ class FlightTask:
     overrides: tuple[str, ...]  # KEY=VALUE, as --set
     seed: int
     flight_dir: str | None = None  # save the flight folder here (keep_flights), or None
+    threads: int = 1  # threads the flight may use (the range sensor's ray casting)
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,7 @@ def fly_task(task: FlightTask) -> dict:
     from noeflight.sim.loop import fly
 
     scenario = load_scenario(task.source, task.overrides, seed=task.seed)
-    result = fly(scenario)
+    result = fly(scenario, sensor_threads=task.threads)
     if task.flight_dir is not None:
         result.save(Path(task.flight_dir))
     return result.summary
@@ -358,10 +360,13 @@ def run_campaign(
         store.write_results(ids)
         bar.advance(rec)
 
-    tasks = [pf.task for pf in todo]
     n_workers = default_workers() if workers is None else int(workers)
     if n_workers < 1:
         raise ValueError("workers must be at least 1")
+    # The cores are shared out: a lone local worker may ray-cast on all of them; pool and Dask
+    # workers get one thread each (a worker per core already keeps every core busy).
+    threads = max(1, default_workers()) if scheduler is None and n_workers == 1 else 1
+    tasks = [dataclasses.replace(pf.task, threads=threads) for pf in todo]
     try:
         if not tasks:
             pass
