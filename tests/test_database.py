@@ -180,6 +180,19 @@ def test_long_random_sequence_of_shifts_against_a_global_reference():
     assert len(moved) == 8  # every direction, diagonals included, occurred
 
 
+def test_shift_detail_and_non_finite_position():
+    db = InertialDatabase(BilinearPrior(), (0.0, 0.0))
+    (s,) = db.recenter((-150.0, 250.0))  # subgrid (-2, 2) from (0, 0)
+    assert (s.north_subgrids, s.east_subgrids) == (-2, 2)
+    assert s.detail() == {
+        "north_subgrids": -2,
+        "east_subgrids": 2,
+        "origin_ne": [-500.0, -100.0],
+        "old_origin_ne": [-300.0, -300.0],
+    }
+    assert db.recenter((np.nan, 0.0)) == [] and db.origin_ne == (-500.0, -100.0)
+
+
 def test_jump_beyond_the_window_refills_everything():
     prior = BilinearPrior()
     db = InertialDatabase(prior, (0.0, 0.0))

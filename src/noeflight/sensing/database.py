@@ -198,6 +198,8 @@ class InertialDatabase:
         At most one shift per call (a jump of several subgrids, or a diagonal, is one shift
         with those components); the list is empty when the point is already in the centre.
         """
+        if not (math.isfinite(float(p_ne[0])) and math.isfinite(float(p_ne[1]))):
+            return []  # a diverged state: the closed loop judges it; the window stays
         new_sub = self._window_for(p_ne)
         dn = new_sub[0] - self._sub_ne[0]
         de = new_sub[1] - self._sub_ne[1]
