@@ -101,7 +101,8 @@ def test_tree_proxy_spans_ground_to_top():
 
 
 def test_3d_view_frames_and_size_for_a_fig6_sized_flight():
-    """~1 km, 300 trees: frames capped, and the figure small beside plotly.js (4.8 MB)."""
+    """~1 km, 300 trees: frames capped, and the figure small enough that the page (plotly.js
+    4.8 MB + PNGs ~1 MB + this figure) stays under the 15 MB asked for fig6."""
     result = synthetic_result(n_trees=300, length_m=1000.0)
     scene = scene_from_result(result)
     params = VizParams(animation_max_frames=120)
@@ -114,4 +115,4 @@ def test_3d_view_frames_and_size_for_a_fig6_sized_flight():
     last = fig.frames[-1].data[0]
     n_end = result.column("north_m")[-1]
     assert np.nanmean(np.asarray(last.y, dtype=float)) == pytest.approx(n_end, abs=1.0)
-    assert len(fig.to_json()) < 3e6
+    assert len(fig.to_json()) < 8e6

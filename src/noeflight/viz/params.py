@@ -57,7 +57,7 @@ class VizParams:
     # -- interactive 3D view (plotly) ------------------------------------------------------
     mesh_max_cells: int = 160  # terrain surface: at most this many samples per side
     mesh_min_cell_m: float = 4.0  # and no finer than this
-    max_triangles_per_kind: int = 100_000  # above this, objects are drawn as low-poly proxies
+    max_triangles_per_kind: int = 150_000  # above this, objects are drawn as low-poly proxies
     animation_max_frames: int = 300  # helicopter animation frames (decimated from the log)
     vertical_exaggeration: float = 3.0  # NOE heights (~10 m) over ~1 km are flat at 1:1
     view_height_px: int = 640

@@ -326,7 +326,7 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
             zaxis=dict(title="altitude (m)", range=[h_lo, h_hi]),
             aspectmode="manual",
             aspectratio=dict(x=span_e / big, y=span_n / big, z=max(span_h / big, 0.05)),
-            camera=dict(eye=dict(x=-1.0, y=-1.2, z=0.6)),
+            camera=dict(eye=dict(x=-0.55, y=-0.8, z=0.35)),  # low, behind the start
         ),
     )
     if frames:
