@@ -211,7 +211,9 @@ def test_property_inside_after_and_untouched_if_inside(
     ):
         # A root of Eq. (14): the horizontal command sits on the limit, and a_Hc is Eq. (9).
         assert a_H == pytest.approx(lim, rel=1e-7, abs=tol * 10)
-        np.testing.assert_allclose(r.a_c_W[:2], (r.k * v_Hd - v_H) / tau, rtol=1e-12, atol=tol)
+        # (to rounding, which a near-double root of Eq. 15 amplifies to ~sqrt(eps) |v|)
+        atol = 1e-6 * (1.0 + np.linalg.norm(v_Hd) + np.linalg.norm(v_H)) / tau
+        np.testing.assert_allclose(r.a_c_W[:2], (r.k * v_Hd - v_H) / tau, rtol=0, atol=atol)
         # "the k closest to 1": no k between it and 1 satisfies Eq. (13).
         vmax = tau * lim
         for kk in np.linspace(r.k, 1.0, 12)[1:]:

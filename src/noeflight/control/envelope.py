@@ -89,12 +89,10 @@ def envelope_core(
     n2 = v_Hd_n * v_Hd_n + v_Hd_e * v_Hd_e  # ||v_Hd||^2
     dot = v_Hd_n * v_H_n + v_Hd_e * v_H_e  # v_Hd . v_H
     h2 = v_H_n * v_H_n + v_H_e * v_H_e  # ||v_H||^2
-    hard_limit = False
     if n2 <= V_HD_ZERO_MPS * V_HD_ZERO_MPS:
         # Degenerate: Eq. (9) does not depend on k; act as Case 1 part 1 (module doc).
         k = 0.0
         case = 6
-        hard_limit = True
     else:
         delta2 = dot * dot - n2 * (h2 - v_H_max * v_H_max)  # Eq. (16), squared
         if dot < 0.0:
@@ -102,7 +100,6 @@ def envelope_core(
                 # Case 1 part 1 (Fig. 5a): no k >= 0 satisfies Eq. (13); k = 0 violates least.
                 k = 0.0
                 case = 1
-                hard_limit = True
             else:
                 # Case 1 part 2 (Fig. 5b): k_2 <= 0 <= k_1 < 1, take k_1 (Eq. 15, + root).
                 # (0 <= k_1 < 1 holds exactly, ||v_H|| <= V_Hmax and Step 2 refused k = 1;
@@ -115,7 +112,6 @@ def envelope_core(
                 # ||k v_Hd - v_H|| and V_Hmax is the projection of v_H on v_Hd.
                 k = dot / n2
                 case = 3
-                hard_limit = True
             else:
                 delta = math.sqrt(delta2)
                 k1 = (dot + delta) / n2  # Eq. (15), k_1 >= k_2
@@ -134,14 +130,15 @@ def envelope_core(
     # Eq. (9)
     a_Hc_n = (k * v_Hd_n - v_H_n) / tau_v
     a_Hc_e = (k * v_Hd_e - v_H_e) / tau_v
-    if hard_limit:
-        # Step 4: after Case 1 part 1 or Case 2 part 1 (and the degenerate case), scale
-        # a_Hc to the magnitude limit of Eq. (12).
-        m = math.hypot(a_Hc_n, a_Hc_e)
-        if m > a_H_lim:
-            s = a_H_lim / m
-            a_Hc_n *= s
-            a_Hc_e *= s
+    # Step 4: after Case 1 part 1 or Case 2 part 1 (and the degenerate case), scale a_Hc to
+    # the magnitude limit of Eq. (12). After the root cases a_Hc is on the limit already;
+    # the same scaling then only removes rounding, which a near-double root amplifies to
+    # ~sqrt(machine eps) ||v|| through the square root of Eq. (16).
+    m = math.hypot(a_Hc_n, a_Hc_e)
+    if m > a_H_lim:
+        s = a_H_lim / m
+        a_Hc_n *= s
+        a_Hc_e *= s
     return a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max
 
 
