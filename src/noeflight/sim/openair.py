@@ -24,7 +24,7 @@ from noeflight.control.path_feeder import PathFeeder, PathFeederParams
 from noeflight.frames import quat_to_euler
 from noeflight.units import KT_TO_MPS, RAD_TO_DEG
 from noeflight.vehicle.model import BASE_DT_S, Helicopter, derivatives_compiled
-from noeflight.vehicle.params import HelicopterParams, generic_helicopter
+from noeflight.vehicle.params import HelicopterParams, generic_helicopter, pack
 from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.vehicle.trim import trim
 
@@ -104,7 +104,7 @@ def fly_open_air(
     heli = Helicopter(vehicle)
     heli.reset(x0)
     ap.reset(heli.x)
-    P = heli._P
+    P = pack(vehicle)
     period = round(1.0 / (BASE_DT_S * ap.params.slow_rate_hz))
     n = int(round(duration_s / BASE_DT_S))
     rows = np.full((n // period + 1, len(COLUMNS)), np.nan)
