@@ -123,7 +123,7 @@ def test_flight_folder_round_trip(tmp_path):
     assert back.events == events
     assert back.summary == summary
     assert back.scenario_toml == r.scenario_toml
-    assert back.log.equals(r.log)
+    assert back.log.to_pandas().equals(r.log.to_pandas())  # NaN-aware, column by column
     (s2,) = back.snapshots
     np.testing.assert_array_equal(s2.db_heights, snap.db_heights)
     np.testing.assert_array_equal(s2.range_image, snap.range_image)
