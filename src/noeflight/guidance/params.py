@@ -45,6 +45,14 @@ class GuidanceParams:
     # ---- 2D path selection (Fig. 3) ----
     safety_margin_m: float = 3.0  # added to the helicopter's half-width for a "clear path"
     max_deviation_deg: float = 75.0  # search envelope about the reference-point bearing
+    # "constrained to an envelope about the vehicle's centerline": a path more than this from
+    # the heading would turn the helicopter back on itself (a right angle: anything ahead).
+    search_envelope_deg: float = 90.0
+    # Turning paths are built to pass the obstacle this much farther than the clear-path
+    # half-width (half-width + safety_margin_m) they are then checked against: a hysteresis, so
+    # that the path is still clear next cycle after the autopilot has followed it with a
+    # tracking error of up to this much (closed-loop flights: ~1 m in turns at 15 kt).
+    turning_point_margin_m: float = 2.0
     turning_point_jump_m: float = 15.0  # range discontinuity that makes a turning point
     hover_turn_tolerance_deg: float = 5.0  # "pointing directly at the reference point"
     # The turning point lies this far past the point where the path is tangent to the
@@ -52,9 +60,10 @@ class GuidanceParams:
     # Eq. (1)'s direction) defined as the helicopter reaches the edge; short (about one rotor
     # diameter and a half) so that the corridor checked is mostly the part that passes the edge.
     turning_point_extend_m: float = 10.0
-    # A turning point "coincides with the path selected in the previous cycle" when its
-    # obstacle edge (in W) is within this of the previous one: the edge seen from a moving
-    # helicopter wanders by up to about a crown diameter (trees: 4-8 m).
+    # A turning point "coincides with the path selected in the previous cycle" when it is
+    # within this of the previous cycle's turning point. It stays put while the helicopter
+    # follows the path (abeam of the edge + turning_point_extend_m); the left and right turning
+    # points of one obstacle are at least 2 x (half-width + margins) ~ 24 m apart.
     turning_point_match_m: float = 10.0
     # Below this ground speed the ground-track angle is taken as the heading (undefined at hover).
     ground_track_min_speed_mps: float = 0.5

@@ -32,9 +32,13 @@ Definitions (docs/guidance.md):
   corridor like the direct path.
 - A path is a "left" path when its bearing is left of (less than) the reference bearing, a
   "right" path otherwise; each search takes the clear candidate of least deviation.
-- Interpretation, named: once in contour flight it stays in contour while no lateral path is
-  found (rather than hover-turning again whenever the heading drifts past the tolerance while
-  climbing over); any clear path ends it.
+- Interpretation, named: once in contour flight it stays in contour until the direct path to
+  the reference point is clear again ("a switch to contour flight"; the guidance "prefer[s]
+  contour flight in difficult spots over tenacious search for open paths"): no hover-turning
+  again when the heading drifts while climbing over, and no weaving into gaps of the wood it
+  is climbing over.
+- The search is also "constrained to an envelope about the vehicle's centerline":
+  candidates more than search_envelope_deg from the heading are not searched.
 """
 
 from __future__ import annotations
@@ -125,9 +129,11 @@ def turning_candidates(
     ref_bearing_rad: float,
     half_width_m: float,
     params: GuidanceParams,
+    heading_rad: float | None = None,
 ) -> tuple[list[TurningPath], list[TurningPath]]:
     """Candidate paths to turning points, (left, right), each in order of increasing deviation
-    from the reference bearing, within the max-deviation envelope. Not yet checked clear."""
+    from the reference bearing, within the max-deviation envelope and (when ``heading_rad`` is
+    given) within ``search_envelope_deg`` of the heading. Not yet checked clear."""
     r = rmap.range_m
     jump = params.turning_point_jump_m
     half = 0.5 * rmap.step_rad
@@ -142,19 +148,54 @@ def turning_candidates(
     k_open_right = np.nonzero(r_next - r >= jump)[0]
     p = np.asarray(p_ne, dtype=float)[:2]
     max_dev = math.radians(params.max_deviation_deg)
+    envelope = math.radians(params.search_envelope_deg)
     left: list[TurningPath] = []
     right: list[TurningPath] = []
+    n = rmap.n
+    quarter = 0.5 * math.pi
     for ks, sign in ((k_open_left, -1.0), (k_open_right, 1.0)):
+        # The obstacle lies on the far side of the edge from the opening: bins k, k + 1, ...
+        # for an opening on the left (sign -1), k, k - 1, ... for one on the right.
+        inward = 1 if sign < 0.0 else -1
         for k in ks:
             rk = float(r[k])
             edge_bearing = float(rmap.bearing_rad[k]) + sign * half
-            offset = math.asin(min(1.0, half_width_m / rk)) if rk > 0.0 else 0.5 * math.pi
-            bearing = wrap_pi(edge_bearing + sign * offset)
+            # Pass the whole visible face of the obstacle, not only its edge: the bearing that
+            # keeps every bin of the run from the edge to the next opening (a rise of
+            # turning_point_jump_m or more) at half_width_m or more from the path line. The
+            # edge alone is not enough at close range, where the near side of a crown lies
+            # closer to the tangent through the edge than the edge itself (the corridor check
+            # would then reject the very path built to pass it, as seen in closed-loop flights).
+            bearing = edge_bearing + sign * _pass_offset(rk, half_width_m)
+            j = k
+            for _ in range(n - 1):
+                j_next = j + inward
+                if rmap.full_circle:
+                    j_next %= n
+                elif not 0 <= j_next < n:
+                    break
+                rj = float(r[j_next])
+                if rj >= rmap.max_range_m or rj - float(r[j]) >= jump:
+                    break  # no obstacle, or an opening: the run ends
+                a_j = float(rmap.bearing_rad[j_next]) + sign * half
+                if abs(wrap_pi(a_j - edge_bearing)) > quarter:
+                    break  # beyond abeam of the edge: behind any path that passes it
+                b_j = a_j + sign * _pass_offset(rj, half_width_m)
+                if sign * wrap_pi(b_j - bearing) > 0.0:
+                    bearing = b_j
+                j = j_next
+            bearing = wrap_pi(bearing)
             dev = wrap_pi(bearing - ref_bearing_rad)
             if abs(dev) > max_dev:
                 continue
-            tangent = math.sqrt(max(rk * rk - half_width_m**2, 0.0))
-            length = tangent + params.turning_point_extend_m
+            # "The search for these paths are constrained to an envelope about the vehicle's
+            # centerline": no path that would turn the helicopter back on itself.
+            if heading_rad is not None and abs(wrap_pi(bearing - heading_rad)) > envelope:
+                continue
+            # The turning point: turning_point_extend_m past the point abeam of the edge (the
+            # tangent point when the edge alone sets the bearing).
+            abeam = rk * math.cos(wrap_pi(edge_bearing - bearing))
+            length = max(abeam, 0.0) + params.turning_point_extend_m
             u = (math.cos(bearing), math.sin(bearing))
             end = (float(p[0] + length * u[0]), float(p[1] + length * u[1]))
             edge = (
@@ -167,6 +208,12 @@ def turning_candidates(
     left.sort(key=lambda t: abs(t.deviation_rad))
     right.sort(key=lambda t: abs(t.deviation_rad))
     return left, right
+
+
+def _pass_offset(r_m: float, half_width_m: float) -> float:
+    """Angle between the ray to a point at range r and the path that passes it at the
+    half-width: asin(w / r) (a right angle when the point is within w already)."""
+    return math.asin(min(1.0, half_width_m / r_m)) if r_m > 0.0 else 0.5 * math.pi
 
 
 def first_clear(
@@ -205,15 +252,26 @@ def select_path(
     # Fig. 3: clear path directly to the reference point?
     if dist <= _TINY_M or corridor_is_clear(rmap, ref_bearing, dist, w):
         return Selection("direct", ref, ref_bearing)
+    # Contour flight, once switched to, lasts until the direct path is clear again: "The
+    # guidance was designed to prefer contour flight in difficult spots over tenacious search
+    # for open paths as in the maze problem." (Searching on while climbing over a wood found
+    # short-lived gaps between its crowns and wove down into them, hover-turning among them.)
+    if previous is not None and previous.mode == "contour":
+        return Selection("contour", ref, ref_bearing)
     # Fig. 3: search left, then right, for a clear path to a turning point.
-    cand_l, cand_r = turning_candidates(rmap, p, ref_bearing, w, params)
+    # Paths are built to pass edges with a little more than the clear-path half-width
+    # (turning_point_margin_m), and accepted with the clear-path half-width: a path followed
+    # with a small tracking error is still clear next cycle (no flicker between decisions).
+    cand_l, cand_r = turning_candidates(
+        rmap, p, ref_bearing, w + params.turning_point_margin_m, params, psi_rad
+    )
     left = first_clear(rmap, cand_l, w)
     right = first_clear(rmap, cand_r, w)
     if left is None and right is None:
         pointing = abs(wrap_pi(psi_rad - ref_bearing)) <= math.radians(
             params.hover_turn_tolerance_deg
         )
-        if pointing or (previous is not None and previous.mode == "contour"):
+        if pointing:
             # Fig. 3: no clear path when pointing at the reference point: straight to it
             # (the altitude profile turns this into contour flight).
             return Selection("contour", ref, ref_bearing)
@@ -236,10 +294,14 @@ def _tie_break(
     params: GuidanceParams,
 ) -> TurningPath:
     """Fig. 3, both paths clear: previous choice, then ground track between, then ground track."""
+    # "test if any of these turning points coincides with the path selected in the previous
+    # guidance cycle": the turning points themselves are compared. (Comparing the obstacle
+    # edges instead matched the right edge of a tree to its left edge when the crown is
+    # narrower than turning_point_match_m, and flipped a left turn to the right mid-way.)
     if previous is not None and previous.edge_ne is not None:
-        prev = np.asarray(previous.edge_ne)
-        d_l = float(np.hypot(*(np.asarray(left.edge_ne) - prev)))
-        d_r = float(np.hypot(*(np.asarray(right.edge_ne) - prev)))
+        prev = np.asarray(previous.end_ne)
+        d_l = float(np.hypot(*(np.asarray(left.end_ne) - prev)))
+        d_r = float(np.hypot(*(np.asarray(right.end_ne) - prev)))
         match = params.turning_point_match_m
         if min(d_l, d_r) <= match:
             return left if d_l <= d_r else right
