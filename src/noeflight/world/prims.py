@@ -399,7 +399,8 @@ def prims_top(prims, n, e, out):
 # mesh is within +/- 1 % of the true radius (the 2 % requirement, with margin).
 N_ROUND = 16
 # Spheroid: longitude and latitude segments (pole to pole); a quad's centre sags by
-# 1 - cos(pi/N_LON) cos(pi/(2 N_LAT)), split evenly by the radial scale: +/- 1.2 % at 20 x 10.
+# 1 - cos(pi/N_LON) cos(pi/(2 N_LAT)), split evenly by the radial scale: +/- 1.25 % at 20 x 10
+# (measured by dense sampling of the mesh, tests/test_obstacles.py).
 N_LON = 20
 N_LAT = 10
 
@@ -530,5 +531,5 @@ def mesh_tolerance(p: np.ndarray) -> float:
     if kind == CONE:
         return 0.01 * p[4] * 1.001
     if kind == SPHEROID:
-        return 0.012 * max(p[4], p[5]) * 1.01
+        return 0.013 * max(p[4], p[5])
     return 1e-6
