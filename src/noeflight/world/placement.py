@@ -25,6 +25,8 @@ from noeflight.world.obstacles import House, Pole, Spec, Tree
 # 1000 per object makes a refusal mean "no room", not "bad luck".
 MAX_ATTEMPTS_PER_OBJECT = 1000
 M2_PER_HA = 10_000.0
+# Candidates drawn (and tested for polygon and spacing) per vectorised batch.
+CANDIDATE_BATCH = 512
 
 # Sizes used when a region omits a key: the scenario spec's example ranges for trees, and
 # typical rural houses and telephone poles (a named choice of the project, not the paper).
@@ -148,17 +150,27 @@ def place_region(
     while len(out) < count:
         if attempts >= budget:
             raise PlacementError(kind, count, min_spacing_m, len(out), attempts)
-        attempts += 1
-        c = rng.uniform(lo, hi)
-        if not points_in_polygon(c[None, :], poly)[0]:
-            continue
-        if m and s2 > 0.0:
-            d = pts[:m] - c
-            if np.min(d[:, 0] ** 2 + d[:, 1] ** 2) < s2:
+        # candidates in batches (vectorised tests); examined one by one, in order
+        cand = rng.uniform(lo, hi, size=(min(CANDIDATE_BATCH, budget - attempts), 2))
+        ok = points_in_polygon(cand, poly)
+        m0 = m
+        if m0 and s2 > 0.0:
+            d2 = np.min(((cand[:, None, :] - pts[None, :m0, :]) ** 2).sum(axis=2), axis=1)
+            ok &= d2 >= s2
+        for k in range(len(cand)):
+            attempts += 1
+            if not ok[k]:
                 continue
-        pts[m] = c
-        m += 1
-        out.append(_make(kind, (float(c[0]), float(c[1])), sizes, rng))
+            c = cand[k]
+            if m > m0 and s2 > 0.0:  # against this batch's accepted centres
+                d = pts[m0:m] - c
+                if np.min(d[:, 0] ** 2 + d[:, 1] ** 2) < s2:
+                    continue
+            pts[m] = c
+            m += 1
+            out.append(_make(kind, (float(c[0]), float(c[1])), sizes, rng))
+            if len(out) == count:
+                break
     return out
 
 
