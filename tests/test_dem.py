@@ -38,8 +38,17 @@ def geotiff(tmp_path):
     ee = np.ones(rows)[:, None] * (xc - ox)
     z = _bilinear_field(nn, ee).astype(np.float32)
     path = tmp_path / "valley.tif"
-    with rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=1,
-                       dtype="float32", crs="EPSG:32633", transform=tr) as ds:
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=cols,
+        height=rows,
+        count=1,
+        dtype="float32",
+        crs="EPSG:32633",
+        transform=tr,
+    ) as ds:
         ds.write(z, 1)
     return path, (ox, oy)
 
@@ -62,8 +71,17 @@ def _dted(tmp_path):
     z = (2 * i + j).astype(np.int16)  # row 0 is the north edge
     tr = Affine(res, 0.0, 10.0 - res / 2, 0.0, -res, 46.0 + res / 2)
     mem = tmp_path / "src.tif"
-    with rasterio.open(mem, "w", driver="GTiff", width=121, height=121, count=1,
-                       dtype="int16", crs="EPSG:4326", transform=tr) as ds:
+    with rasterio.open(
+        mem,
+        "w",
+        driver="GTiff",
+        width=121,
+        height=121,
+        count=1,
+        dtype="int16",
+        crs="EPSG:4326",
+        transform=tr,
+    ) as ds:
         ds.write(z, 1)
     path = tmp_path / "tile.dt0"
     rasterio.shutil.copy(mem, path, driver="DTED")

@@ -31,10 +31,15 @@ def test_area_and_inside():
 
 
 def _place(seed, count=40, spacing=6.0, existing=None):
-    return place_region("tree", L_SHAPE, count, spacing,
-                        {"height_m": (8, 15), "crown_radius_m": (2, 4),
-                         "crown_shape": ("ellipsoid", "cone")},
-                        np.random.default_rng(seed), existing)
+    return place_region(
+        "tree",
+        L_SHAPE,
+        count,
+        spacing,
+        {"height_m": (8, 15), "crown_radius_m": (2, 4), "crown_shape": ("ellipsoid", "cone")},
+        np.random.default_rng(seed),
+        existing,
+    )
 
 
 def test_count_spacing_inside_sizes_and_reproducible():
