@@ -19,6 +19,10 @@ DECISION_COLOURS = {
     "database_shift": "#7f7f7f",
 }
 # Matplotlib marker of each decision kind in the top view (Figs. 6-9 have none; ours).
+# The guidance decisions marked on the top view (Figs. 6-9): a pilot_alert always comes with a
+# hover_turn, and database shifts are bookkeeping, so neither clutters the map.
+TOPVIEW_DECISIONS = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
+
 DECISION_MARKERS = {
     "direct": "o",
     "turn_left": "<",
