@@ -9,7 +9,9 @@ Coordinates: W is north-east-down (z down); every height answered here is up (-z
 
 from __future__ import annotations
 
+import itertools
 import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -34,6 +36,15 @@ TERRAIN_SPACING_MAX_M = 4.0
 # that a query touches a handful of cells and a cell holds a handful of primitives.
 CULL_CELL_M = 10.0
 DEFAULT_PRIOR_POSTING_M = 30.0  # scenario default of terrain.prior_posting_m
+# Threaded ray casts (cast_rays): contiguous chunks per thread, taken as they come. More
+# chunks balance better and each costs a Python call (~10 us); 8 measured best for a
+# 128 x 128 frame (benchmarks/bench_loop.py). Batches below MIN_RAYS_PER_CHUNK per chunk
+# run on the caller's thread alone.
+CAST_CHUNKS_PER_THREAD = 8
+CAST_MIN_RAYS_PER_CHUNK = 256
+# How long the caller waits for a helper thread to start (a busy machine may not schedule it;
+# the caller then starts alone and the helper joins when it can): ~ a thread wake-up.
+CAST_START_WAIT_S = 0.5e-3
 
 
 def terrain_spacing(terrain: Terrain) -> float:
@@ -185,30 +196,51 @@ class World:
     ) -> np.ndarray:
         """Distance (float32, m) along each unit ray to the first hit; inf when none within
         ``max_range_m``. origins_W, dirs_W: (N, 3) float32 (other dtypes are converted).
-        ``threads`` > 1 splits the batch over that many threads (Embree releases the GIL)."""
-        o = np.asarray(origins_W, dtype=np.float32)
-        d = np.asarray(dirs_W, dtype=np.float32)
+
+        ``threads`` > 1 shares the batch between that many threads (Embree releases the
+        GIL): the rays are cut into ``threads * CAST_CHUNKS_PER_THREAD`` contiguous chunks and
+        each thread, the caller's included, casts the next chunk not yet taken until none is
+        left. Taking chunks as they come balances the load: a sensor frame's sky rows cost
+        far more than its ground rows (two fixed halves were measured no faster than one
+        thread), and a thread the OS does not schedule delays nothing. Every ray is cast
+        alone (rtcIntersect1), so the distances do not depend on the split."""
+        o = np.ascontiguousarray(origins_W, dtype=np.float32)
+        d = np.ascontiguousarray(dirs_W, dtype=np.float32)
         n = len(o)
         out = np.full(n, max_range_m, dtype=np.float32)
-        if threads <= 1 or n < 2 * threads:
+        if threads <= 1 or n < CAST_MIN_RAYS_PER_CHUNK * CAST_CHUNKS_PER_THREAD * threads:
             self.scene.run(o, d, dists=out, query="DISTANCE")
         else:
             if self._pool is None or self._pool._max_workers != threads - 1:
+                if self._pool is not None:
+                    self._pool.shutdown()
                 self._pool = ThreadPoolExecutor(max_workers=threads - 1)
-            bounds = np.linspace(0, n, threads + 1).astype(int)
+            bounds = np.linspace(0, n, threads * CAST_CHUNKS_PER_THREAD + 1).astype(int)
+            nxt = itertools.count()  # next(count) is atomic under the GIL
+            started = threading.Semaphore(0)
             futs = [
-                self._pool.submit(self._run_chunk, o, d, out, bounds[k], bounds[k + 1])
-                for k in range(1, threads)
+                self._pool.submit(self._run_chunks, o, d, out, bounds, nxt, started)
+                for _ in range(threads - 1)
             ]
-            self._run_chunk(o, d, out, bounds[0], bounds[1])
+            # Let a helper take the GIL before the caller starts: otherwise CPython hands it
+            # over only after the 5 ms switch interval, and the caller (its chunks take
+            # 0.03-0.3 ms each, releasing and retaking the GIL) casts the whole frame alone.
+            for _ in futs:
+                started.acquire(timeout=CAST_START_WAIT_S)
+            self._run_chunks(o, d, out, bounds, nxt, None)
             for f in futs:
                 f.result()
         if np.isfinite(max_range_m):
             out[out >= np.float32(max_range_m)] = np.inf
         return out
 
-    def _run_chunk(self, o, d, out, i0, i1):
-        self.scene.run(o[i0:i1], d[i0:i1], dists=out[i0:i1], query="DISTANCE")
+    def _run_chunks(self, o, d, out, bounds, nxt, started) -> None:
+        if started is not None:
+            started.release()
+        while (c := next(nxt)) < len(bounds) - 1:
+            i0, i1 = bounds[c], bounds[c + 1]
+            # slices are views: Embree writes the distances into ``out`` in place
+            self.scene.run(o[i0:i1], d[i0:i1], dists=out[i0:i1], query="DISTANCE")
 
     # ------------------------------------------------------------------ heights
     def ground_height(self, n, e) -> np.ndarray:
