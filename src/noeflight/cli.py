@@ -224,6 +224,24 @@ def fly(
 
 
 @app.command()
+def openair(
+    out: Annotated[Path, typer.Option("--out", help="Output folder for openair.parquet.")] = Path(
+        "noe-out"
+    )
+    / "openair",
+) -> None:
+    """Fly the autopilot's open-air demonstration (no obstacles, no guidance).
+
+    From hover: a 15 kt path with 90-degree corners and a 10 m climb, then a hover. Writes its
+    time history (one row per slow-loop step) as openair.parquet.
+    """
+    from noeflight.sim.openair import run_open_air_demo
+
+    path = run_open_air_demo(out)
+    typer.echo(f"open-air demonstration flown; time history in {path}")
+
+
+@app.command()
 def report(
     flight_dir: Annotated[Path, typer.Argument(help="A flight folder written by `noe fly`.")],
     movie: Annotated[bool, typer.Option("--movie", help="Also render the movie.")] = False,
