@@ -199,3 +199,24 @@ def test_hills_with_woods_houses_and_poles_reach_the_goal(hills_mixed):
     s = hills_mixed.summary
     assert s["outcome"] == "reached" and not s["collided"] and s["min_clearance_m"] > 0.0
     assert math.isfinite(s["max_bank_deg"]) and s["max_bank_deg"] < 45.0
+
+
+# ---------------------------------------------------------------- the VFH+ baseline
+@pytest.fixture(scope="module")
+def gap_row_vfh():
+    sc = load_scenario(DATA / "gap_row.toml")
+    sc = sc.model_copy(update={"guidance": sc.guidance.model_copy(update={"law": "vfh"})})
+    assert sc.guidance_params().law == "vfh"
+    return fly(sc)
+
+
+@pytest.mark.slow
+def test_vfh_baseline_flies_the_gap_row_through_the_gap(gap_row_vfh):
+    # make_guidance routes law "vfh" to VfhGuidance; the baseline finds the same gap
+    # (east 4.5..35.5 between the crowns at the row, as test_row_with_one_gap_...).
+    s = gap_row_vfh.summary
+    assert s["outcome"] == "reached" and not s["collided"] and s["min_clearance_m"] > 0.0
+    n, e = gap_row_vfh.column("north_m"), gap_row_vfh.column("east_m")
+    at_row = (n > 117.0) & (n < 127.0)
+    assert at_row.any() and np.all((e[at_row] > 4.5) & (e[at_row] < 35.5))
+    assert s["counts"].get("contour", 0) == 0

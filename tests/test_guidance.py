@@ -142,7 +142,8 @@ def test_contour_only_goes_straight_and_climbs_over():
 
 def test_law_factory():
     assert isinstance(make_guidance(P, BODY, ROUTE, V, CLEAR), Guidance)
-    with pytest.raises(NotImplementedError):
-        make_guidance(replace(P, law="vfh"), BODY, ROUTE, V, CLEAR)
+    from noeflight.guidance.vfh import VfhGuidance
+
+    assert isinstance(make_guidance(replace(P, law="vfh"), BODY, ROUTE, V, CLEAR), VfhGuidance)
     with pytest.raises(ValueError):
         make_guidance(replace(P, law="nope"), BODY, ROUTE, V, CLEAR)

@@ -245,12 +245,16 @@ class ContourOnlyGuidance(_GuidanceBase):
 
 def make_guidance(
     params: GuidanceParams, body: BodyShape, route, speed_mps: float, clearance_m: float
-) -> Guidance | ContourOnlyGuidance:
-    """The guidance for ``params.law``."""
+) -> _GuidanceBase:
+    """The guidance for ``params.law``: "paper" -> ``Guidance``, "contour-only" ->
+    ``ContourOnlyGuidance``, "vfh" -> ``noeflight.guidance.vfh.VfhGuidance`` (the baseline)."""
     if params.law == "paper":
         return Guidance(params, body, route, speed_mps, clearance_m)
     if params.law == "contour-only":
         return ContourOnlyGuidance(params, body, route, speed_mps, clearance_m)
-    if params.law in KNOWN_LAWS:
-        raise NotImplementedError(f"guidance law {params.law!r} is not built in noeflight.guidance")
+    if params.law == "vfh":
+        # The VFH+ baseline (docs/campaigns.md). Imported here: vfh.py imports this module.
+        from noeflight.guidance.vfh import VfhGuidance
+
+        return VfhGuidance(params, body, route, speed_mps, clearance_m)
     raise ValueError(f"unknown guidance law {params.law!r}; known: {', '.join(KNOWN_LAWS)}")
