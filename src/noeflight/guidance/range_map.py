@@ -30,8 +30,9 @@ every azimuth bin its angular extent overlaps (its half-extent is asin(half-diag
 plus half a bin), at the range of its nearest possible point, r - half-diagonal. The map is
 therefore never farther than the true range, and at most a half-diagonal (1.41 m) nearer.
 
-Cost: one numba loop over the ~150 x 150 cells around the helicopter (measured in
-``benchmarks/bench_guidance.py``).
+Cost: one numba loop over the ~150 x 150 cells around the helicopter, most rejected by a
+block lower bound before their baseline is sampled (measured in
+``benchmarks/bench_guidance.py`` and ``benchmarks/bench_loop.py``).
 """
 
 from __future__ import annotations
@@ -108,11 +109,50 @@ def sector_layout(psi_rad: float, params: GuidanceParams) -> tuple[float, float,
     return psi_rad - 0.5 * (n - 1) * step, step, n, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def _block_floor(heights, i_lo, i_hi, j_lo, j_hi, nb, bmin, bfloor):
+    """Lower bound of every cell's baseline, per block of ``nb`` x ``nb`` cells.
+
+    ``bmin[a, b]``: the lowest height in block (a, b) of the cells [i_lo, i_hi) x [j_lo,
+    j_hi) (blocks counted from (i_lo, j_lo)); ``bfloor[a, b]``: the lowest of the 3 x 3
+    blocks around (a, b). The baseline samples of a cell lie within ``n_back`` cells of it
+    on each axis (sample m is m cells from the cell along the bearing, or the helicopter's
+    own cell when nearer: both within ``n_back``), so with ``nb >= n_back`` they lie in the
+    3 x 3 blocks around the cell's block and ``bfloor`` is <= the baseline.
+    """
+    na, nbb = bmin.shape
+    for a in range(na):
+        for b in range(nbb):
+            bmin[a, b] = np.inf
+    for i in range(i_lo, i_hi):
+        a = (i - i_lo) // nb
+        for j in range(j_lo, j_hi):
+            b = (j - j_lo) // nb
+            h = heights[i, j]
+            if h < bmin[a, b]:
+                bmin[a, b] = h
+    for a in range(na):
+        for b in range(nbb):
+            m = bmin[a, b]
+            for da in range(max(0, a - 1), min(na, a + 2)):
+                for db in range(max(0, b - 1), min(nbb, b + 2)):
+                    if bmin[da, db] < m:
+                        m = bmin[da, db]
+            bfloor[a, b] = m
+
+
+@njit(cache=True, nogil=True)
 def _range_map_kernel(
     heights, n0, e0, cell, pn, pe, az0, step, nbins, full, max_range, rise, n_back, out
 ):
-    """Fill ``out`` (nbins,) with the minimum obstacle range per bin (see module docstring)."""
+    """Fill ``out`` (nbins,) with the minimum obstacle range per bin (see module docstring).
+
+    Speed (same result bit for bit): a cell whose height is within ``rise`` of the lowest
+    ground of the blocks around it (``_block_floor``) cannot be an obstacle, since its
+    baseline is no lower than that, and is skipped before its baseline is sampled. On the
+    Fig. 6 scene most cells are open hills: 0.58 ms -> 0.23 ms per 360-bin map (best of
+    300, one core; bit-identical maps on 145k bins from fig6's databases).
+    """
     ni, nj = heights.shape
     half_diag = cell * math.sqrt(0.5)
     ic = int(math.floor((pn - n0) / cell))
@@ -125,6 +165,19 @@ def _range_map_kernel(
     i_hi = min(ni, ic + reach + 1)
     j_lo = max(0, jc - reach)
     j_hi = min(nj, jc + reach + 1)
+    if i_hi <= i_lo or j_hi <= j_lo:
+        return
+    # Baseline samples reach n_back cells beyond the scanned cells: blocks cover them too.
+    nb = max(n_back, 1)
+    bi_lo = max(0, i_lo - n_back)
+    bj_lo = max(0, j_lo - n_back)
+    bi_hi = min(ni, i_hi + n_back)
+    bj_hi = min(nj, j_hi + n_back)
+    na = (bi_hi - bi_lo + nb - 1) // nb
+    nbb = (bj_hi - bj_lo + nb - 1) // nb
+    bmin = np.empty((na, nbb), dtype=heights.dtype)
+    bfloor = np.empty((na, nbb), dtype=heights.dtype)
+    _block_floor(heights, bi_lo, bi_hi, bj_lo, bj_hi, nb, bmin, bfloor)
     icf = (pn - n0) / cell  # the helicopter's position in (fractional) cell units
     jcf = (pe - e0) / cell
     for i in range(i_lo, i_hi):
@@ -142,6 +195,8 @@ def _range_map_kernel(
             if r_near >= max_range:
                 continue
             h = heights[i, j]
+            if h - bfloor[(i - bi_lo) // nb, (j - bj_lo) // nb] <= rise:
+                continue  # no baseline can be low enough (see _block_floor)
             # Baseline: the lowest ground on the window of the bearing before the cell,
             # sampled every cell towards the helicopter (its own cell included when reached).
             dj = j + 0.5 - jcf
