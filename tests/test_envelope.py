@@ -196,7 +196,13 @@ def test_property_inside_after_and_untouched_if_inside(
     # Eq. (12)
     lim = min(math.sqrt(max(a_max**2 - a_zc**2, 0.0)), -a_zc * math.tan(phi_max))
     a_H = math.hypot(r.a_c_W[0], r.a_c_W[1])
-    assert a_H <= lim + tol
+    # "To rounding": at -a_zc = A_max the square root of Eq. (12) turns a rounding of
+    # eps * A_max^2 in ||a_c|| (Step 2's test) into sqrt(eps) * A_max of horizontal
+    # acceleration, so the bound carries that term (found by hypothesis: A_min = A_max = 1,
+    # |v_H| = 7e-9 m/s passes Step 2 with ||a_c|| = 1.0 exactly in floating point).
+    sqrt_eps_tol = 2.0 * math.sqrt(np.finfo(float).eps) * a_max
+    assert a_H <= lim + tol + sqrt_eps_tol
+    assert math.hypot(a_H, a_zc) <= a_max + tol  # Eq. (6) itself holds to plain rounding
     assert r.k >= 0.0
     a_Hd = (v_Hd - v_H) / tau  # Eq. (3)
     if math.hypot(*a_Hd) <= lim - tol:
