@@ -72,6 +72,42 @@ def campaign_wall(fn, flights: int, workers: int) -> float:
         return wall
 
 
+REAL_FLIGHTS = 4  # real fig6 flights per throughput run (about 20-30 s each on one core)
+
+
+def real_fig6(flights: int) -> None:
+    """Flights per hour for real fig6 flights (the closed loop, sim.loop.fly) on 1 and 2
+    workers, the scaling efficiency, and the machinery's share of a real flight."""
+    from noeflight.campaign.runner import fly_task
+    from noeflight.scenario import load_scenario
+    from noeflight.sim.loop import fly
+
+    with tempfile.TemporaryDirectory() as d:
+        spec = spec_file(Path(d), flights)
+        walls = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            res = run_campaign(spec, Path(d) / f"out{workers}", workers=workers, progress="off")
+            walls[workers] = time.perf_counter() - t0
+            assert not res.failed, res.failed
+    # one flight called directly, as the campaign's worker would (same seed as flight 0)
+    sc = load_scenario("fig6")
+    t0 = time.perf_counter()
+    fly(sc)
+    direct = time.perf_counter() - t0
+    r1 = flights / walls[1] * 3600.0
+    r2 = flights / walls[2] * 3600.0
+    print(f"real fig6, 1 worker : {flights} flights in {walls[1]:.1f} s = {r1:.0f} flights/h")
+    print(f"real fig6, 2 workers: {flights} flights in {walls[2]:.1f} s = {r2:.0f} flights/h")
+    print(f"real fig6 scaling efficiency on 2 workers: {100 * r2 / (2 * r1):.1f} % (>= 90 %)")
+    per = walls[1] / flights
+    print(
+        f"real fig6: {per:.2f} s per flight in the campaign vs {direct:.2f} s direct: "
+        f"{100 * (per - direct) / direct:+.2f} % (machinery, plus run-to-run noise)"
+    )
+    del fly_task  # imported to fail early if the runner's default flight is missing
+
+
 def main() -> None:
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores; > 0.5 means shared)")
     iters = calibrate(FLIGHT_S)
@@ -143,6 +179,7 @@ def main() -> None:
                 store.write_results()
             dt = (time.perf_counter() - t0) / reps
             print(f"results.parquet rewrite with {target:5d} rows: {1000 * dt:.1f} ms")
+    real_fig6(REAL_FLIGHTS)
 
 
 if __name__ == "__main__":
