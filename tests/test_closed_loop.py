@@ -178,11 +178,11 @@ def u_dead_end():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="goes part way round, hover-turns, then climbs over")
 def test_visible_u_dead_end_is_gone_around(u_dead_end):
     s = u_dead_end.summary
     assert s["outcome"] == "reached" and not s["collided"]
     assert s["counts"].get("contour", 0) == 0
+    assert s["counts"].get("hover_turn", 0) == 0  # seen from outside: no stop in front of it
     n, e = u_dead_end.column("north_m"), u_dead_end.column("east_m")
     # Abeam the U (north 120..164) the track is outside its arms (|east| > 18 m).
     abeam = (n > 120.0) & (n < 164.0)

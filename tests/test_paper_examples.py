@@ -2,8 +2,7 @@
 its own log: where the track passes, when the deviation begins, which events happen in what
 order. Geometry of each scene: the comments of src/noeflight/scenario/builtin/fig*.toml.
 
-Not yet achieved (xfail, strict: a pass is reported so the marker gets removed): see the
-reason of each marker.
+One flight per scenario, shared by its assertions (fig7's also by fig9's comparison).
 """
 
 import numpy as np
@@ -12,10 +11,16 @@ import pytest
 from noeflight.scenario.load import load_scenario
 from noeflight.sim.loop import fly
 
-T_NORTH = 150.0  # the two trees T: centres at north 150, crowns east 20.5..42.5
-T_WEST_EDGE_E = 20.5
-G_FRONT_N = 190.5  # the group's front row, crown edge
-LANE_N = (155.5, 190.5)  # the opening between T and the group
+T_NORTH = 120.0  # the two trees T: centres at north 120, crowns east 2.5..24.5
+T_HALF_N = 5.5  # T's crown radius: abeam T is |north - 120| < 5.5
+T_WEST_EDGE_E = 2.5
+T_EAST_EDGE_E = 24.5
+G_FRONT_N = 165.0  # the group's front row, crown edge
+LANE_N = (125.5, 165.0)  # the opening between T and the group
+
+
+def _kinds(result):
+    return [ev.kind for ev in result.events if ev.kind not in ("database_shift", "pilot_alert")]
 
 
 def _first_deviation(result):
@@ -49,51 +54,60 @@ def test_fig6_keeps_near_the_route_and_deviates_around_trees(flights):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="fig7: after entering the opening the lane path exceeds "
-    "the 75 deg maximum deviation; the helicopter hover-turns and climbs over",
-)
 def test_fig7_passes_the_two_trees_on_its_right_and_goes_through_the_opening(flights):
     r = _get(flights, "fig7")
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"]
     n, e = r.column("north_m"), r.column("east_m")
-    abeam = np.abs(n - T_NORTH) < 5.5
-    assert np.all(e[abeam] < T_WEST_EDGE_E)  # T on the helicopter's right
-    in_lane = (n > LANE_N[0]) & (n < LANE_N[1]) & (e > 45.0)
-    assert in_lane.any()  # out of the bay through the opening, east of T
+    kinds = _kinds(r)
+    # T blocks the route: the first decision passes it on its left (T on the helicopter's
+    # right), the next one turns right, into the opening behind T.
+    first = next(i for i, k in enumerate(kinds) if k != "direct")
+    assert kinds[first] == "turn_left"
+    assert "turn_right" in kinds[first:]
+    abeam = np.abs(n - T_NORTH) < T_HALF_N
+    assert abeam.any() and np.all(e[abeam] < T_WEST_EDGE_E)  # T on the helicopter's right
+    # Out through the opening: between T and the group, east of T.
+    in_lane = (n > LANE_N[0]) & (n < LANE_N[1]) & (e > T_EAST_EDGE_E)
+    assert in_lane.any()
     assert "contour" not in s["counts"]  # no climb
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="fig8: the dead end is seen early (first decision south "
-    "of T) but the flight then hover-turns and climbs over",
-)
 def test_fig8_goes_around_the_whole_group_early(flights):
     r = _get(flights, "fig8")
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"]
-    _, n_dev = _first_deviation(r)
-    assert n_dev is not None and n_dev < T_NORTH - 10.0  # still south of T
-    assert "contour" not in s["counts"]
+    t_dev, n_dev = _first_deviation(r)
+    assert n_dev is not None and n_dev < T_NORTH - 40.0  # far south of T, at the first decision
+    kinds = _kinds(r)
+    assert kinds[1] == "turn_right"  # round the whole group, T included, on its east side
+    n, e = r.column("north_m"), r.column("east_m")
+    abeam = np.abs(n - T_NORTH) < T_HALF_N
+    assert abeam.any() and np.all(e[abeam] > T_EAST_EDGE_E)  # T on the left: not in the bay
+    assert "contour" not in s["counts"] and "hover_turn" not in s["counts"]
 
 
 @pytest.mark.slow
 def test_fig9_enters_like_fig7_finds_the_dead_end_late_and_climbs_over(flights):
     r = _get(flights, "fig9")
+    r7 = _get(flights, "fig7")
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"]
-    kinds = [ev.kind for ev in r.events if ev.kind not in ("database_shift", "pilot_alert")]
+    kinds = _kinds(r)
     assert "contour" in kinds
     first_turn = next(i for i, k in enumerate(kinds) if k != "direct")
-    assert kinds[first_turn] in ("turn_left", "turn_right")  # a lateral path first (as fig7)
+    assert kinds[first_turn] == "turn_left"  # past T on its right, as in fig7
     assert kinds.index("contour") > first_turn  # the climb comes after: the dead end found late
-    _, n_dev = _first_deviation(r)
-    assert n_dev > T_NORTH - 10.0  # the deviation begins as late as in fig7
+    t_dev, _ = _first_deviation(r)
+    assert t_dev == pytest.approx(_first_deviation(r7)[0])  # the same first decision as fig7
+    n, e = r.column("north_m"), r.column("east_m")
+    abeam = np.abs(n - T_NORTH) < T_HALF_N
+    assert abeam.any() and np.all(e[abeam] < T_WEST_EDGE_E)  # entered the bay as in fig7
     t = r.column("t_s")
     t_contour = next(ev.t for ev in r.events if ev.kind == "contour")
-    n_at = float(np.interp(t_contour, t, r.column("north_m")))
-    assert n_at > T_NORTH  # inside the bay, behind T, when it climbs
+    n_at = float(np.interp(t_contour, t, n))
+    assert n_at > T_NORTH  # beside or behind T, in the opening, when it climbs
+    # Over the crowns ahead (12 m trees): the centre of gravity well above them at the group.
+    over = (n > G_FRONT_N) & (n < G_FRONT_N + 28.0)
+    assert over.any() and np.min(r.column("h_agl_m")[over]) > 12.0

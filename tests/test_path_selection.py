@@ -121,8 +121,13 @@ def test_one_clear_path_is_taken():
 
 
 def test_paths_beyond_max_deviation_are_not_searched():
-    # Wall over -60..60 deg: edge paths at -60.5-29 = -89.5 deg and +89.5 deg, beyond 75 deg.
+    # Wall over -60..60 deg: edge paths at -60.5-29 = -89.5 deg and +89.5 deg, within 90 deg.
     m = rmap_with((-60, 60, 20.0))
+    left, right = turning_candidates(m, ORIGIN, 0.0, W, P)
+    assert P.max_deviation_deg == 90.0
+    assert [round(math.degrees(t.bearing_rad), 1) for t in left + right] == [-89.5, 89.5]
+    # Wall over -62..62 deg: edge paths at -/+ 91.5 deg, beyond 90 deg.
+    m = rmap_with((-62, 62, 20.0))
     left, right = turning_candidates(m, ORIGIN, 0.0, W, P)
     assert left == [] and right == []
 
@@ -153,3 +158,22 @@ def test_path_selector_remembers_previous_choice():
     assert sel.update(m, ORIGIN, REF, 0.0, 0.0).mode == "turn_right"
     sel.reset()
     assert sel.update(m, ORIGIN, REF, 0.0, 0.0).mode == "turn_left"
+
+
+def test_second_dead_end_of_one_blockage_is_climbed_over_not_hover_turned():
+    # "prefer contour flight in difficult spots over tenacious search for open paths":
+    # one hover-turn per blockage (params.max_hover_turns = 1), counted until direct is clear.
+    assert P.max_hover_turns == 1
+    dead_end = rmap_with((-100, 100, 20.0))  # no edge within the envelope
+    # A wall ahead over -10..30 deg with open ground on its left: a left turning path exists.
+    one_way = rmap_with((-10, 30, 20.0))
+    sel = PathSelector(P, HALF)
+    th30 = math.radians(30.0)
+    assert sel.update(dead_end, ORIGIN, REF, th30, th30).mode == "hover_turn"
+    assert sel.update(dead_end, ORIGIN, REF, th30, th30).mode == "hover_turn"  # the same one
+    assert sel.update(one_way, ORIGIN, REF, 0.0, 0.0).mode == "turn_left"  # found: followed
+    # That path ends in a dead end too, heading 30 deg off: contour, not a second hover-turn.
+    assert sel.update(dead_end, ORIGIN, REF, th30, th30).mode == "contour"
+    # A clear direct path ends the blockage: the next dead end may hover-turn again.
+    assert sel.update(rmap_with(), ORIGIN, REF, 0.0, 0.0).mode == "direct"
+    assert sel.update(dead_end, ORIGIN, REF, th30, th30).mode == "hover_turn"

@@ -18,7 +18,14 @@ class GuidanceParams:
     law: str = "paper"  # one of KNOWN_LAWS
     rate_hz: float = 10.0  # guidance cycle rate
     # ---- Reference point prediction ----
-    reference_lookahead_s: float = 4.0  # distance ahead = nominal speed x this ("a few seconds")
+    # Distance ahead = nominal speed x this ("a few seconds"): 46 m at 15 kt (retuned from 4 s).
+    # Fig. 3 searches for turning points only once the direct path to the reference point is
+    # blocked, so this sets how early a deviation begins (Sec. IV, Fig. 8: "initiated when the
+    # helicopter is still at the bottom of the figure before it gets close to the obstacles").
+    # It also sets how hard the reference bearing swings back to the route as the helicopter
+    # goes off it round a group (atan(cross-track / this)). Closed loop, 4 s -> 6 s: fig6
+    # 15 -> 3 hover-turns, the U dead end gone around without a hover-turn.
+    reference_lookahead_s: float = 6.0
     far_off_route_m: float = 25.0  # beyond this the reference point leads back to the route
     # The helicopter's closest route point is searched this far ahead of the last progress:
     # more than it can advance along the route in a cycle or two after a detour (~1 m per
@@ -44,7 +51,12 @@ class GuidanceParams:
     obstacle_rise_window_m: float = 10.0
     # ---- 2D path selection (Fig. 3) ----
     safety_margin_m: float = 3.0  # added to the helicopter's half-width for a "clear path"
-    max_deviation_deg: float = 75.0  # search envelope about the reference-point bearing
+    # Search envelope about the reference-point bearing (retuned from 75 deg): a path within a
+    # right angle of it still closes on the reference point, one beyond moves away from it
+    # ("wandering too far off the nominal trajectory"). Going round a group wider than the
+    # look-ahead needs nearly that much, because the reference bearing swings back towards the
+    # route as the helicopter leaves it (fig7's lane: 89 deg measured).
+    max_deviation_deg: float = 90.0
     # "constrained to an envelope about the vehicle's centerline": a path more than this from
     # the heading would turn the helicopter back on itself (a right angle: anything ahead).
     search_envelope_deg: float = 90.0
@@ -55,6 +67,10 @@ class GuidanceParams:
     turning_point_margin_m: float = 2.0
     turning_point_jump_m: float = 15.0  # range discontinuity that makes a turning point
     hover_turn_tolerance_deg: float = 5.0  # "pointing directly at the reference point"
+    # Hover-turns allowed per blockage (until the direct path is clear again); the next dead end
+    # switches to contour flight: "prefer contour flight in difficult spots over tenacious
+    # search for open paths as in the maze problem" (path_selection.py).
+    max_hover_turns: int = 1
     # The turning point lies this far past the point where the path is tangent to the
     # half-width-plus-margin circle about the obstacle edge: it keeps the segment (and
     # Eq. (1)'s direction) defined as the helicopter reaches the edge; short (about one rotor

@@ -37,6 +37,13 @@ Definitions (docs/guidance.md):
   contour flight in difficult spots over tenacious search for open paths"): no hover-turning
   again when the heading drifts while climbing over, and no weaving into gaps of the wood it
   is climbing over.
+- Interpretation, named: one hover-turn per blockage. After a hover-turn, a lateral path found
+  during or after it is followed, but if that path too ends in a dead end before the direct
+  path to the reference point has been clear again, Fig. 3's next hover-turn is replaced by
+  contour flight (``max_hover_turns``). The paper's guidance "was designed to prefer contour
+  flight in difficult spots over tenacious search for open paths as in the maze problem";
+  without this, closed-loop flights in dense woods alternated left and right turning paths
+  with hover-turns between them until they timed out.
 - The search is also "constrained to an envelope about the vehicle's centerline":
   candidates more than search_envelope_deg from the heading are not searched.
 """
@@ -240,9 +247,12 @@ def select_path(
     previous: Selection | None,
     half_width_m: float,
     params: GuidanceParams,
+    hover_turn_allowed: bool = True,
 ) -> Selection:
     """One pass of Fig. 3 (see the module docstring). ``half_width_m`` is the body's
-    half-width; the safety margin is added here."""
+    half-width; the safety margin is added here. ``hover_turn_allowed`` False: where Fig. 3
+    would begin a hover-turn, contour flight is commanded instead (``PathSelector``: a second
+    dead end met since the direct path was last clear)."""
     w = half_width_m + params.safety_margin_m
     p = np.asarray(p_ne, dtype=float)[:2]
     ref = (float(ref_ne[0]), float(ref_ne[1]))
@@ -271,7 +281,8 @@ def select_path(
         pointing = abs(wrap_pi(psi_rad - ref_bearing)) <= math.radians(
             params.hover_turn_tolerance_deg
         )
-        if pointing:
+        already_turning = previous is not None and previous.mode == "hover_turn"
+        if pointing or not (hover_turn_allowed or already_turning):
             # Fig. 3: no clear path when pointing at the reference point: straight to it
             # (the altitude profile turns this into contour flight).
             return Selection("contour", ref, ref_bearing)
@@ -322,9 +333,11 @@ class PathSelector:
         self.params = params
         self.half_width_m = float(half_width_m)
         self.previous: Selection | None = None
+        self.hover_turns = 0  # hover-turns begun since the direct path was last clear
 
     def reset(self) -> None:
         self.previous = None
+        self.hover_turns = 0
 
     def update(
         self, rmap: RangeMap, p_ne, ref_ne, psi_rad: float, ground_track_rad: float
@@ -338,6 +351,11 @@ class PathSelector:
             self.previous,
             self.half_width_m,
             self.params,
+            hover_turn_allowed=self.hover_turns < self.params.max_hover_turns,
         )
+        if sel.mode == "direct":
+            self.hover_turns = 0
+        elif sel.mode == "hover_turn" and (self.previous is None or self.previous.mode != sel.mode):
+            self.hover_turns += 1
         self.previous = sel
         return sel
