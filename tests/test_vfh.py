@@ -244,4 +244,6 @@ def test_vfh_guidance_gives_the_paper_guidance_output():
     assert math.atan2(de, dn) == pytest.approx(g.last_decision.direction_rad)
     assert 0.0 <= out.command.speed_mps <= 7.7
     assert [k for k, _ in out.events] == ["turn_left"]
-    assert out.reference_ne == pytest.approx((100.0 + 7.7 * 4.0, 100.0))
+    assert out.reference_ne == pytest.approx(
+        (100.0 + 7.7 * GuidanceParams().reference_lookahead_s, 100.0)
+    )

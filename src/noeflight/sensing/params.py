@@ -24,7 +24,8 @@ class SensorParams:
     # 60 deg vertical field of view the image spans 20 deg above to 40 deg below the body
     # x axis; at 10 ft clearance (sensor ~3-4 m above the ground) the ground is seen from
     # ~4 m ahead of the nose, and 20 deg above the horizon still holds a 15 m tree whole from
-    # ~32 m on (4 s ahead at 15 kt). See rangefinder.py for the geometry.
+    # ~32 m on (4 s ahead at 15 kt; the guidance's reference point is 46 m ahead, within the
+    # 250 m range). See rangefinder.py for the geometry.
     look_down_deg: float = 10.0
 
 
