@@ -247,7 +247,7 @@ def snapshot_figure(snap, params: VizParams | None = None, cell_m: float = 2.0):
         )
     p = np.asarray(snap.p_W, dtype=float)
     a1.plot(p[1], p[0], marker="^", color="red", mec="black", ms=9)
-    a1.set_title(f"inertial database (seen cells outlined in red), {_pct(~unseen)} seen")
+    a1.set_title(f"inertial database: {_pct(~unseen)} seen (outlined in red)", fontsize=11)
     a1.set_xlabel("east (m)")
     a1.set_ylabel("north (m)")
     fig.tight_layout()
