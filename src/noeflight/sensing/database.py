@@ -185,6 +185,18 @@ class InertialDatabase:
             out[out_side] = self._prior(n_a[out_side], e_a[out_side])
         return out
 
+    def height_at_point(self, n: float, e: float) -> float:
+        """``height_at`` for one point, without the arrays (the closed loop's log, per row):
+        the same arithmetic, so the same value."""
+        n0, e0 = self.origin_ne
+        fi = (float(n) - n0) / self.cell_m
+        fj = (float(e) - e0) / self.cell_m
+        if math.isfinite(fi) and math.isfinite(fj):
+            i, j = math.floor(fi), math.floor(fj)
+            if 0 <= i < self.n_cells and 0 <= j < self.n_cells:
+                return float(self._heights[i, j])
+        return float(np.asarray(self._prior(np.array([float(n)]), np.array([float(e)])))[0])
+
     # ---------------------------------------------------------------------------- update
     def reset(self, center_ne) -> None:
         """Place the window with ``center_ne`` in its centre subgrid; all cells from the prior."""

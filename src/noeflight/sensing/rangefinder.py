@@ -205,6 +205,7 @@ class RangeSensor:
         n = P * P
         self._dirs_W = np.empty((n, 3), dtype=np.float32)
         self._origins = np.empty((n, 3), dtype=np.float32)
+        self._pending: PendingScan | None = None
 
     @property
     def period_s(self) -> float:
@@ -216,20 +217,53 @@ class RangeSensor:
 
     def scan(self, p_W: np.ndarray, R_WB: np.ndarray) -> RangeFrame:
         """One range image from the CG position ``p_W`` and attitude ``R_WB`` (B to W)."""
-        P = self.params.pixels
+        if self._pending is not None and self._pending._frame is None:
+            raise RuntimeError("scan: a frame from scan_start is not finished")
+        R_WB, o_W, o32 = self._prepare_rays(p_W, R_WB)
+        dist = self.world.cast_rays(
+            self._origins,
+            self._dirs_W,
+            threads=self.threads,
+            max_range_m=self.params.max_range_m,
+        )
+        return self._frame(dist, R_WB, o_W, o32)
+
+    def scan_start(self, p_W: np.ndarray, R_WB: np.ndarray) -> PendingScan:
+        """Start the frame of ``scan(p_W, R_WB)`` on a helper thread and return at once
+        (the closed loop's sensor pipeline); ``finish()`` gives the same frame ``scan``
+        would have. One frame at a time: the previous one must be finished. A world
+        without ``cast_rays_start`` casts here, at once."""
+        if self._pending is not None and self._pending._frame is None:
+            raise RuntimeError("scan_start: the previous frame is not finished")
+        R_WB, o_W, o32 = self._prepare_rays(p_W, R_WB)
+        start = getattr(self.world, "cast_rays_start", None)
+        if start is None:
+            job = _Done(
+                self.world.cast_rays(
+                    self._origins, self._dirs_W, max_range_m=self.params.max_range_m
+                )
+            )
+        else:
+            job = start(
+                self._origins,
+                self._dirs_W,
+                helpers=max(1, self.threads - 1),
+                max_range_m=self.params.max_range_m,
+            )
+        self._pending = PendingScan(self, job, R_WB, o_W, o32)
+        return self._pending
+
+    def _prepare_rays(self, p_W, R_WB):
         R_WB = np.array(R_WB, dtype=float)  # a copy: the frame keeps its own
         o_W = self.origin_W(p_W, R_WB)
         o32 = o_W.astype(np.float32)  # the rays start here: the points too
         _rays_W(self.dirs_B, R_WB.astype(np.float32), o32, self._dirs_W, self._origins)
-        dist = np.asarray(
-            self.world.cast_rays(
-                self._origins,
-                self._dirs_W,
-                threads=self.threads,
-                max_range_m=self.params.max_range_m,
-            ),
-            dtype=np.float32,
-        )
+        return R_WB, o_W, o32
+
+    def _frame(self, dist, R_WB, o_W, o32) -> RangeFrame:
+        """Gate, add the noise (the generator's draws, in frame order) and form the points."""
+        P = self.params.pixels
+        dist = np.asarray(dist, dtype=np.float32)
         ranges = np.empty(P * P, dtype=np.float32)
         valid = np.empty(P * P, dtype=np.bool_)
         m = _gate(dist, np.float32(self.params.max_range_m), ranges, valid)
@@ -244,3 +278,27 @@ class RangeSensor:
             origin_W=o_W,
             R_WB=R_WB,
         )
+
+
+class _Done:
+    def __init__(self, dist):
+        self._dist = dist
+
+    def finish(self):
+        return self._dist
+
+
+class PendingScan:
+    """A frame being cast (``RangeSensor.scan_start``); ``finish()`` returns it."""
+
+    def __init__(self, sensor: RangeSensor, job, R_WB, o_W, o32) -> None:
+        self._sensor = sensor
+        self._job = job
+        self._args = (R_WB, o_W, o32)
+        self._frame: RangeFrame | None = None
+
+    def finish(self) -> RangeFrame:
+        """Wait for the cast (helping with what is left) and form the frame."""
+        if self._frame is None:
+            self._frame = self._sensor._frame(self._job.finish(), *self._args)
+        return self._frame

@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 import noeflight
 from noeflight.control.autopilot import Autopilot
@@ -59,6 +60,47 @@ TIMEOUT_ALLOWANCE_S = 60.0
 PROGRESS_EVERY_S = 1.0
 
 ProgressFn = Callable[[float, float, int], None]
+
+# The log row of _FlightLoop._log, in this order (recorder.NUMERIC_COLUMNS documents them);
+# the remaining columns are filled at the end, vectorised over the flight.
+_STATE_COLUMNS = (
+    "t_s",
+    "north_m",
+    "east_m",
+    "h_m",
+    "speed_mps",
+    "vn_mps",
+    "ve_mps",
+    "vd_mps",
+    "phi_deg",
+    "theta_deg",
+    "psi_deg",
+    "p_dps",
+    "q_dps",
+    "r_dps",
+    "stick_long",
+    "stick_lat",
+    "stick_coll",
+    "stick_ped",
+    "ac_n_mps2",
+    "ac_e_mps2",
+    "ac_d_mps2",
+    "ad_n_mps2",
+    "ad_e_mps2",
+    "ad_d_mps2",
+    "k_envelope",
+    "h_db_m",
+    "clearance_m",
+)
+_GUIDANCE_COLUMNS = (
+    "ref_n_m",
+    "ref_e_m",
+    "path_end_n_m",
+    "path_end_e_m",
+    "h_cmd_m",
+    "speed_cmd_mps",
+    "safe_speed_mps",
+)
 
 
 @dataclass
@@ -145,22 +187,36 @@ def fly(
     snapshots: Sequence[float] = (),
     progress: ProgressFn | None = None,
     sensor_threads: int = 2,
+    sensor_pipeline: bool = False,
 ) -> FlightResult:
-    """Fly one scenario to its end (reached, collided, timeout or diverged)."""
+    """Fly one scenario to its end (reached, collided, timeout or diverged).
+
+    ``sensor_threads``: threads sharing each range image's ray cast (Embree releases the
+    GIL; the same image with any number). ``sensor_pipeline``: cast each frame on a helper
+    thread while the rest of the loop runs, and fuse it one sensor period later (a named
+    latency, so a different flight from the default; still the same flight for the same
+    seed, bit for bit). Off by default: the paper's loop senses and guides in one cycle.
+    """
     wall0 = time.perf_counter()
     setup = prepare(scenario, sensor_threads=sensor_threads)
-    return _FlightLoop(setup, snapshots, progress, wall0).run()
+    loop = _FlightLoop(setup, snapshots, progress, wall0, sensor_pipeline)
+    loop.timing["setup"] = time.perf_counter() - wall0  # world, trim, components
+    return loop.run()
 
 
 class _FlightLoop:
-    def __init__(self, s: FlightSetup, snapshots, progress, wall0: float):
+    def __init__(
+        self, s: FlightSetup, snapshots, progress, wall0: float, sensor_pipeline: bool = False
+    ):
         self.s = s
+        self.sensor_pipeline = bool(sensor_pipeline)
         self.snap_times = sorted(float(t) for t in snapshots)
         self.progress = progress
         self.wall0 = wall0
         # timing of each stage (wall seconds), for the benchmark's breakdown
         self.timing = dict.fromkeys(
-            ("sensing", "database", "guidance", "autopilot", "plant", "judge", "logging"), 0.0
+            ("setup", "sensing", "database", "guidance", "autopilot", "plant", "judge", "logging"),
+            0.0,
         )
 
     def run(self) -> FlightResult:
@@ -175,7 +231,11 @@ class _FlightLoop:
         route_ne = np.asarray(sc.route.waypoints, dtype=float)
         n_ticks = int(math.ceil(s.max_time_s * sched.base_hz))
         log_period = sched.periods["log"]
+        sensor_period = sched.periods["sensor"]
+        guidance_period = sched.periods["guidance"]
         rec = Recorder(n_ticks // log_period + 2)
+        self._idx_state = rec.index(_STATE_COLUMNS)
+        self._idx_all = rec.index(_STATE_COLUMNS + _GUIDANCE_COLUMNS)
         events: list[Event] = []
         snapshots: list[Snapshot] = []
         snap_i = 0
@@ -193,23 +253,40 @@ class _FlightLoop:
         message = Outcome.TIMEOUT.message
         k = 0
         x = heli.x
+        pipeline = self.sensor_pipeline
+        pending = None
         while k <= n_ticks:
             t = k * dt
             p_W = x[SL_P]
-            R_WB = quat_to_dcm(x[SL_Q])
+            R_WB = None  # the attitude matrix, only on the ticks that use it
             # -- sense and map (Sec. III.B, III.C)
-            if sched.due("sensor", k):
+            if k % sensor_period == 0:
+                R_WB = quat_to_dcm(x[SL_Q])
                 t0 = perf()
                 for sh in db.recenter((p_W[0], p_W[1])):
                     events.append(Event(t, "database_shift", _shift_detail(sh)))
                 t1 = perf()
-                frame = sensor.scan(p_W, R_WB)
+                if pipeline:
+                    # SENSOR PIPELINE (a named latency of one sensor period): fuse the
+                    # frame cast from the pose of the previous sensor tick, then start this
+                    # tick's frame on a helper thread; it is cast while the guidance, the
+                    # autopilot and the plant run, and joined (always) at the next sensor
+                    # tick. The guidance therefore sees the world as of one frame ago.
+                    frame = pending.finish() if pending is not None else None
+                    pending = sensor.scan_start(p_W, R_WB)
+                else:
+                    frame = sensor.scan(p_W, R_WB)
                 t2 = perf()
-                db.fuse(frame.points_W)
+                if frame is not None:
+                    db.fuse(frame.points_W)
                 t3 = perf()
                 T["database"] += (t1 - t0) + (t3 - t2)
                 T["sensing"] += t2 - t1
-                while snap_i < len(self.snap_times) and self.snap_times[snap_i] <= t + 1e-9:
+                while (
+                    frame is not None
+                    and snap_i < len(self.snap_times)
+                    and self.snap_times[snap_i] <= t + 1e-9
+                ):
                     snapshots.append(
                         Snapshot(
                             t=t,
@@ -222,7 +299,7 @@ class _FlightLoop:
                     )
                     snap_i += 1
             # -- guide (Sec. II.A, Fig. 2 first four blocks)
-            if sched.due("guidance", k):
+            if k % guidance_period == 0:
                 t0 = perf()
                 psi = float(quat_to_euler(x[SL_Q])[2])
                 gout = guidance.update(p_W.copy(), x[SL_V].copy(), psi, db)
@@ -239,6 +316,8 @@ class _FlightLoop:
             T["autopilot"] += t1 - t0
             # -- log one row per log tick (the autopilot's slow-loop rate by default)
             if k % log_period == 0:
+                if R_WB is None:
+                    R_WB = quat_to_dcm(x[SL_Q])
                 clear = float(world.clearance(p_W, R_WB, body))
                 min_clear = min(min_clear, clear)
                 self._log(rec, t, x, ap, gout, db, clear)
@@ -255,7 +334,7 @@ class _FlightLoop:
             t1 = perf()
             T["plant"] += t1 - t0
             # -- judge: envelope, collision, goal
-            bad = _diverged(x, div_att)
+            bad = _diverged(x, div_att) if _diverged_code(x, div_att, DIVERGED_SPEED_MPS) else ""
             if bad:
                 outcome, message = Outcome.DIVERGED, f"t = {k * dt:.2f} s: {bad}"
                 break
@@ -272,6 +351,8 @@ class _FlightLoop:
                 outcome, message = Outcome.REACHED, Outcome.REACHED.message
                 break
             T["judge"] += perf() - t1
+        if pending is not None:
+            pending.finish()  # never leave a helper casting into the sensor's buffers
         flight_time = min(k, n_ticks) * dt
         if self.progress is not None:
             self.progress(flight_time, s.max_time_s, decisions)
@@ -281,48 +362,59 @@ class _FlightLoop:
 
     # ------------------------------------------------------------------ rows and the result
     def _log(self, rec: Recorder, t, x, ap: Autopilot, gout, db, clear: float) -> None:
+        """One row: the values of _STATE_COLUMNS, then _GUIDANCE_COLUMNS once there is a
+        guidance output (NaN before)."""
         p, v = x[SL_P], x[SL_V]
+        p0, p1, p2 = float(p[0]), float(p[1]), float(p[2])
+        v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
         euler = quat_to_euler(x[SL_Q])
         omega = x[SL_OMEGA]
         act = ap.stick
-        row = {
-            "t_s": t,
-            "north_m": p[0],
-            "east_m": p[1],
-            "h_m": -p[2],
-            "speed_mps": math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
-            "vn_mps": v[0],
-            "ve_mps": v[1],
-            "vd_mps": v[2],
-            "phi_deg": euler[0] * RAD_TO_DEG,
-            "theta_deg": euler[1] * RAD_TO_DEG,
-            "psi_deg": euler[2] * RAD_TO_DEG,
-            "p_dps": omega[0] * RAD_TO_DEG,
-            "q_dps": omega[1] * RAD_TO_DEG,
-            "r_dps": omega[2] * RAD_TO_DEG,
-            "stick_long": act[0],
-            "stick_lat": act[1],
-            "stick_coll": act[2],
-            "stick_ped": act[3],
-            "ac_n_mps2": ap.a_c_W[0],
-            "ac_e_mps2": ap.a_c_W[1],
-            "ac_d_mps2": ap.a_c_W[2],
-            "ad_n_mps2": ap.a_d_W[0],
-            "ad_e_mps2": ap.a_d_W[1],
-            "ad_d_mps2": ap.a_d_W[2],
-            "k_envelope": ap.k,
-            "h_db_m": float(db.height_at(np.array([p[0]]), np.array([p[1]]))[0]),
-            "clearance_m": clear,
-        }
-        mode = "direct"
-        if gout is not None:
-            mode = gout.mode
-            row["ref_n_m"], row["ref_e_m"] = gout.reference_ne
-            row["path_end_n_m"], row["path_end_e_m"] = gout.path_end_ne
-            row["h_cmd_m"] = gout.h_cmd_m
-            row["speed_cmd_mps"] = gout.command.speed_mps
-            row["safe_speed_mps"] = gout.safe_speed_mps
-        rec.append(mode, row)
+        a_c, a_d = ap.a_c_W, ap.a_d_W
+        row = [
+            t,
+            p0,
+            p1,
+            -p2,
+            math.sqrt(v0 * v0 + v1 * v1 + v2 * v2),
+            v0,
+            v1,
+            v2,
+            euler[0] * RAD_TO_DEG,
+            euler[1] * RAD_TO_DEG,
+            euler[2] * RAD_TO_DEG,
+            omega[0] * RAD_TO_DEG,
+            omega[1] * RAD_TO_DEG,
+            omega[2] * RAD_TO_DEG,
+            act[0],
+            act[1],
+            act[2],
+            act[3],
+            a_c[0],
+            a_c[1],
+            a_c[2],
+            a_d[0],
+            a_d[1],
+            a_d[2],
+            ap.k,
+            db.height_at_point(p0, p1),
+            clear,
+        ]
+        if gout is None:
+            rec.append_values("direct", self._idx_state, row)
+            return
+        ref_n, ref_e = gout.reference_ne
+        end_n, end_e = gout.path_end_ne
+        row += [
+            ref_n,
+            ref_e,
+            end_n,
+            end_e,
+            gout.h_cmd_m,
+            gout.command.speed_mps,
+            gout.safe_speed_mps,
+        ]
+        rec.append_values(gout.mode, self._idx_all, row)
 
     def _result(self, rec, events, snapshots, outcome, message, flight_time, min_clear, route_ne):
         s = self.s
@@ -363,6 +455,20 @@ class _FlightLoop:
             summary=summary,
             snapshots=snapshots,
         )
+
+
+@njit(cache=True)
+def _diverged_code(x, att_limit, speed_limit) -> bool:
+    """The test of ``_diverged`` compiled (per base tick: ~1 us instead of ~8 us); True when
+    ``_diverged`` has a message. Same quantities (``quat_to_euler``), same comparisons."""
+    for v in x:
+        if not math.isfinite(v):
+            return True
+    euler = quat_to_euler(x[SL_Q])
+    if abs(euler[0]) > att_limit or abs(euler[1]) > att_limit:
+        return True
+    v0, v1, v2 = x[SL_V][0], x[SL_V][1], x[SL_V][2]
+    return math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > speed_limit
 
 
 def _diverged(x: np.ndarray, att_limit: float) -> str:

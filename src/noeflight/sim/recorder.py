@@ -53,29 +53,65 @@ NUMERIC_COLUMNS = (
 
 
 class Recorder:
+    """Preallocated columns (one contiguous float64 array each, rows of one 2D block) and
+    the mode per row.
+
+    Two ways to add a row: ``append(mode, {column: value})``, or, on the closed loop's hot
+    path, ``append_values(mode, index, values)`` with ``index = recorder.index(columns)``
+    computed once: one fancy-index store instead of a dict and a loop (the row costs ~3 us
+    instead of ~20 us; the stored values are the same).
+    """
+
     def __init__(self, capacity: int):
-        self._cap = int(capacity)
-        self._data = {c: np.full(self._cap, np.nan) for c in NUMERIC_COLUMNS}
+        self._cap = max(1, int(capacity))
+        self._col = {c: k for k, c in enumerate(NUMERIC_COLUMNS)}
+        self._alloc(self._cap)
         self._mode = np.empty(self._cap, dtype=object)
         self.n = 0
 
+    def _alloc(self, cap: int) -> None:
+        block = np.full((len(NUMERIC_COLUMNS), cap), np.nan)
+        if hasattr(self, "_block"):
+            block[:, : self._block.shape[1]] = self._block
+        self._block = block
+        self._data = {c: block[k] for c, k in self._col.items()}
+
     def reset(self) -> None:
-        for a in self._data.values():
-            a.fill(np.nan)
+        self._block.fill(np.nan)
         self.n = 0
+
+    def _grow(self) -> None:
+        """Double the capacity (rare: capacity is sized from max_time_s)."""
+        self._alloc(2 * self._cap)
+        self._mode = np.concatenate([self._mode, np.empty(self._cap, dtype=object)])
+        self._cap *= 2
+
+    def index(self, columns) -> np.ndarray:
+        """Row positions of ``columns`` for ``append_values``."""
+        return np.array([self._col[c] for c in columns], dtype=np.intp)
 
     def append(self, mode: str, values: dict[str, float]) -> None:
         i = self.n
-        if i >= self._cap:  # grow (rare: capacity is sized from max_time_s)
-            for c, a in self._data.items():
-                self._data[c] = np.concatenate([a, np.full(self._cap, np.nan)])
-            self._mode = np.concatenate([self._mode, np.empty(self._cap, dtype=object)])
-            self._cap *= 2
+        if i >= self._cap:
+            self._grow()
         data = self._data
         for c, v in values.items():
             data[c][i] = v
         self._mode[i] = mode
         self.n = i + 1
+
+    def append_values(self, mode: str, index: np.ndarray, values) -> None:
+        """A row: ``values[k]`` into column ``index[k]`` (the others stay NaN)."""
+        i = self.n
+        if i >= self._cap:
+            self._grow()
+        self._block[index, i] = values
+        self._mode[i] = mode
+        self.n = i + 1
+
+    def set_last(self, index: np.ndarray, values) -> None:
+        """More values for the last row (e.g. the guidance's, when there is a guidance)."""
+        self._block[index, self.n - 1] = values
 
     def last(self, column: str) -> float:
         return float(self._data[column][self.n - 1])

@@ -106,6 +106,29 @@ def _surface_many(n, e, kind, fp, waves, grid, prims, cell_start, cell_items, gp
         out[q] = h
 
 
+class RayCastJob:
+    """A ray cast running on helper threads (``World.cast_rays_start``)."""
+
+    def __init__(self, world, o, d, out, bounds, nxt, futures, max_range_m):
+        self._world = world
+        self._args = (o, d, out, bounds, nxt)
+        self._futures = futures
+        self._max_range_m = max_range_m
+        self._result: np.ndarray | None = None
+
+    def finish(self) -> np.ndarray:
+        """Help with the chunks left, wait for the helpers; the distances (float32)."""
+        if self._result is None:
+            self._world._run_chunks(*self._args, None)
+            for f in self._futures:
+                f.result()
+            out = self._args[2]
+            if np.isfinite(self._max_range_m):
+                out[out >= np.float32(self._max_range_m)] = np.inf
+            self._result = out
+        return self._result
+
+
 class World:
     """Terrain + prior + obstacles + the Embree scene; built once.
 
@@ -204,35 +227,59 @@ class World:
         far more than its ground rows (two fixed halves were measured no faster than one
         thread), and a thread the OS does not schedule delays nothing. Every ray is cast
         alone (rtcIntersect1), so the distances do not depend on the split."""
+        if (
+            threads <= 1
+            or len(origins_W) < CAST_MIN_RAYS_PER_CHUNK * CAST_CHUNKS_PER_THREAD * threads
+        ):
+            o = np.ascontiguousarray(origins_W, dtype=np.float32)
+            d = np.ascontiguousarray(dirs_W, dtype=np.float32)
+            out = np.full(len(o), max_range_m, dtype=np.float32)
+            self.scene.run(o, d, dists=out, query="DISTANCE")
+            if np.isfinite(max_range_m):
+                out[out >= np.float32(max_range_m)] = np.inf
+            return out
+        return self.cast_rays_start(
+            origins_W, dirs_W, helpers=threads - 1, max_range_m=max_range_m, wait_start=True
+        ).finish()
+
+    def cast_rays_start(
+        self,
+        origins_W: np.ndarray,
+        dirs_W: np.ndarray,
+        helpers: int = 1,
+        max_range_m: float = np.inf,
+        wait_start: bool = False,
+    ) -> RayCastJob:
+        """Start casting on ``helpers`` background threads and return at once; the job's
+        ``finish()`` casts what the helpers have not taken yet on the caller's thread, waits
+        for them and returns what ``cast_rays`` returns (the same distances). The arrays
+        must not change until ``finish()`` has returned. ``wait_start``: wait (at most
+        CAST_START_WAIT_S) for each helper to hold the GIL before returning (``cast_rays``
+        finishes at once: otherwise the caller takes every chunk, see ``cast_rays``)."""
         o = np.ascontiguousarray(origins_W, dtype=np.float32)
         d = np.ascontiguousarray(dirs_W, dtype=np.float32)
         n = len(o)
         out = np.full(n, max_range_m, dtype=np.float32)
-        if threads <= 1 or n < CAST_MIN_RAYS_PER_CHUNK * CAST_CHUNKS_PER_THREAD * threads:
-            self.scene.run(o, d, dists=out, query="DISTANCE")
-        else:
-            if self._pool is None or self._pool._max_workers != threads - 1:
-                if self._pool is not None:
-                    self._pool.shutdown()
-                self._pool = ThreadPoolExecutor(max_workers=threads - 1)
-            bounds = np.linspace(0, n, threads * CAST_CHUNKS_PER_THREAD + 1).astype(int)
-            nxt = itertools.count()  # next(count) is atomic under the GIL
-            started = threading.Semaphore(0)
-            futs = [
-                self._pool.submit(self._run_chunks, o, d, out, bounds, nxt, started)
-                for _ in range(threads - 1)
-            ]
+        helpers = max(1, int(helpers))
+        if self._pool is None or self._pool._max_workers != helpers:
+            if self._pool is not None:
+                self._pool.shutdown()
+            self._pool = ThreadPoolExecutor(max_workers=helpers)
+        n_chunks = max(1, min((helpers + 1) * CAST_CHUNKS_PER_THREAD, n // CAST_MIN_RAYS_PER_CHUNK))
+        bounds = np.linspace(0, n, n_chunks + 1).astype(int)
+        nxt = itertools.count()  # next(count) is atomic under the GIL
+        started = threading.Semaphore(0)
+        futs = [
+            self._pool.submit(self._run_chunks, o, d, out, bounds, nxt, started)
+            for _ in range(helpers)
+        ]
+        if wait_start:
             # Let a helper take the GIL before the caller starts: otherwise CPython hands it
             # over only after the 5 ms switch interval, and the caller (its chunks take
             # 0.03-0.3 ms each, releasing and retaking the GIL) casts the whole frame alone.
             for _ in futs:
                 started.acquire(timeout=CAST_START_WAIT_S)
-            self._run_chunks(o, d, out, bounds, nxt, None)
-            for f in futs:
-                f.result()
-        if np.isfinite(max_range_m):
-            out[out >= np.float32(max_range_m)] = np.inf
-        return out
+        return RayCastJob(self, o, d, out, bounds, nxt, futs, max_range_m)
 
     def _run_chunks(self, o, d, out, bounds, nxt, started) -> None:
         if started is not None:
