@@ -138,6 +138,9 @@ def main(argv: list[str]) -> None:
     repeat = 1 if "--quick" in argv else REPEAT
     fly_config("default (sensor_threads=2)", repeat)
     fly_config("sensor on one thread (sensor_threads=1)", repeat, sensor_threads=1)
+    fly_config(
+        "sensor pipeline (one-frame latency: a different flight)", repeat, sensor_pipeline=True
+    )
     guidance_parts()
 
 

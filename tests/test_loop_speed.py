@@ -148,3 +148,41 @@ def test_compiled_divergence_test_agrees(case):
     message = _diverged(x, lim)
     assert bool(_diverged_code(x, lim, 120.0)) == bool(message)
     assert bool(message) == (case in ("nan", "roll 81", "pitch -81", "speed 121", "inf vel"))
+
+
+# ---------------------------------------------------------------- the sensor pipeline
+def _short_fig6(max_time_s: float):
+    from noeflight.scenario.load import load_scenario
+
+    return load_scenario("fig6", overrides=[("flight.max_time_s", max_time_s)])
+
+
+def test_pipeline_fuses_each_frame_one_sensor_period_later():
+    from noeflight.sim.loop import fly
+
+    sc = _short_fig6(0.5)
+    plain = fly(sc, snapshots=(0.0,))
+    piped = fly(sc, snapshots=(0.0,), sensor_pipeline=True)
+    (a,) = plain.snapshots
+    (b,) = piped.snapshots  # asked for t = 0: the first frame is fused at the next tick
+    assert a.t == 0.0 and b.t == pytest.approx(0.1)
+    # the same frame (the pose at t = 0, the same noise draws), one period later
+    assert a.range_image.tobytes() == b.range_image.tobytes()
+    assert a.db_heights.tobytes() == b.db_heights.tobytes()
+    assert np.isfinite(a.range_image).sum() > 1000
+
+
+@pytest.mark.slow
+def test_pipeline_flight_is_deterministic():
+    from noeflight.sim.loop import fly
+
+    sc = _short_fig6(20.0)
+    r1 = fly(sc, sensor_pipeline=True)
+    r2 = fly(sc, sensor_pipeline=True, sensor_threads=1)
+    for c in r1.log.column_names:
+        x, y = r1.log.column(c), r2.log.column(c)
+        if c == "mode":
+            assert x.to_pylist() == y.to_pylist()
+        else:
+            assert x.to_numpy().tobytes() == y.to_numpy().tobytes()
+    assert r1.events == r2.events
