@@ -10,6 +10,10 @@ import pytest
 
 from noeflight.scenario.load import load_scenario
 from noeflight.sim.loop import fly
+from noeflight.vehicle.geometry import body_shape
+from noeflight.vehicle.params import VEHICLE_MODELS
+from noeflight.world.build import build_world
+from noeflight.world.obstacles import Tree
 
 T_NORTH = 120.0  # the two trees T: centres at north 120, crowns east 2.5..24.5
 T_HALF_N = 5.5  # T's crown radius: abeam T is |north - 120| < 5.5
@@ -44,13 +48,48 @@ def _get(flights, name):
     return flights[name]
 
 
+def _distance_to_polyline(p_ne, waypoints):
+    """Horizontal distance of each point (N, 2) to the piecewise-linear route (by hand)."""
+    p = np.asarray(p_ne, dtype=float).reshape(-1, 2)
+    w = np.asarray(waypoints, dtype=float)
+    best = np.full(len(p), np.inf)
+    for a, b in zip(w[:-1], w[1:], strict=True):
+        ab = b - a
+        t = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+        best = np.minimum(best, np.hypot(*(p - (a + t[:, None] * ab)).T))
+    return best
+
+
 @pytest.mark.slow
-def test_fig6_keeps_near_the_route_and_deviates_around_trees(flights):
+def test_fig6_keeps_near_the_route_and_deviates_around_every_tree_in_its_way(flights):
+    # Sec. IV: "the helicopter flies in proximity to the nominal trajectory and ... deviates
+    # from it to avoid all the obstacles, which consist only of trees in this example."
+    sc = load_scenario("fig6")
     r = _get(flights, "fig6")
     s = r.summary
-    assert s["outcome"] == "reached" and not s["collided"]
-    assert s["max_cross_track_m"] < 60.0
-    assert s["counts"].get("turn_left", 0) + s["counts"].get("turn_right", 0) >= 2
+    assert s["outcome"] == "reached" and not s["collided"] and s["min_clearance_m"] > 0.0
+    # Deviates *around*: no contour flight (climbing over a tree is not going around it).
+    assert s["counts"].get("contour", 0) == 0
+    assert s["counts"].get("turn_left", 0) >= 2 and s["counts"].get("turn_right", 0) >= 2
+    body = body_shape(VEHICLE_MODELS[sc.vehicle.model]())
+    rotor_diameter = 2.0 * body.rotor_radius_m  # 13.4 m for the AH-1S
+    track = np.c_[r.column("north_m"), r.column("east_m")]
+    xt = _distance_to_polyline(track, sc.route.waypoints)
+    # "In proximity to the nominal trajectory": never more than two rotor diameters off, and
+    # within one rotor diameter for four fifths of the flight (the log is at a fixed rate).
+    assert np.max(xt) < 2.0 * rotor_diameter
+    assert np.mean(xt < rotor_diameter) > 0.8
+    # Every tree standing on the route (one the helicopter would touch flying the route
+    # exactly: crown within the body's half-width of it) is passed around: the track keeps
+    # more than the half-width from its crown, so the rotor never overflies it.
+    trees = [o.spec for o in build_world(sc).objects if isinstance(o.spec, Tree)]
+    assert len(trees) == 300
+    at = np.array([t.at for t in trees])
+    crown = np.array([t.crown_radius_m for t in trees])
+    on_route = _distance_to_polyline(at, sc.route.waypoints) < crown + body.half_width_m
+    assert on_route.sum() >= 5  # the scene does put trees in the way
+    for c, rc in zip(at[on_route], crown[on_route], strict=True):
+        assert np.min(np.hypot(*(track - c).T)) - rc > body.half_width_m, (c, rc)
 
 
 @pytest.mark.slow
