@@ -110,27 +110,38 @@ def sector_layout(psi_rad: float, params: GuidanceParams) -> tuple[float, float,
 
 
 @njit(cache=True, nogil=True)
-def _block_floor(heights, i_lo, i_hi, j_lo, j_hi, nb, bmin, bfloor):
-    """Lower bound of every cell's baseline, per block of ``nb`` x ``nb`` cells.
+def _block_floor(heights, i_lo, i_hi, j_lo, j_hi, nb, bmax, bfloor):
+    """Per block of ``nb`` x ``nb`` cells: the highest cell and a lower bound of every
+    cell's baseline.
 
-    ``bmin[a, b]``: the lowest height in block (a, b) of the cells [i_lo, i_hi) x [j_lo,
-    j_hi) (blocks counted from (i_lo, j_lo)); ``bfloor[a, b]``: the lowest of the 3 x 3
-    blocks around (a, b). The baseline samples of a cell lie within ``n_back`` cells of it
-    on each axis (sample m is m cells from the cell along the bearing, or the helicopter's
-    own cell when nearer: both within ``n_back``), so with ``nb >= n_back`` they lie in the
-    3 x 3 blocks around the cell's block and ``bfloor`` is <= the baseline.
+    Blocks tile the cells [i_lo, i_hi) x [j_lo, j_hi), counted from (i_lo, j_lo).
+    ``bmax[a, b]``: the highest cell of block (a, b) (NaN when it holds a NaN: such a block
+    is never skipped, as a NaN cell is never rejected by the baseline test).
+    ``bfloor[a, b]``: the lowest cell of the 3 x 3 blocks around (a, b). The baseline samples
+    of a cell lie within ``n_back`` cells of it on each axis (sample m is m cells from the
+    cell along the bearing, or the helicopter's own cell when nearer: both within
+    ``n_back``), so with ``nb >= n_back`` they lie in those 3 x 3 blocks and ``bfloor`` is
+    <= the cell's baseline.
     """
-    na, nbb = bmin.shape
+    na, nbb = bmax.shape
+    bmin = np.empty((na, nbb), dtype=heights.dtype)
     for a in range(na):
+        i0 = i_lo + a * nb
+        i1 = min(i_hi, i0 + nb)
         for b in range(nbb):
-            bmin[a, b] = np.inf
-    for i in range(i_lo, i_hi):
-        a = (i - i_lo) // nb
-        for j in range(j_lo, j_hi):
-            b = (j - j_lo) // nb
-            h = heights[i, j]
-            if h < bmin[a, b]:
-                bmin[a, b] = h
+            j0 = j_lo + b * nb
+            j1 = min(j_hi, j0 + nb)
+            lo = np.inf
+            hi = -np.inf
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    h = heights[i, j]
+                    if h < lo:
+                        lo = h
+                    if h > hi or h != h:
+                        hi = h
+            bmin[a, b] = lo
+            bmax[a, b] = hi
     for a in range(na):
         for b in range(nbb):
             m = bmin[a, b]
@@ -147,18 +158,19 @@ def _range_map_kernel(
 ):
     """Fill ``out`` (nbins,) with the minimum obstacle range per bin (see module docstring).
 
-    Speed (same result bit for bit): a cell whose height is within ``rise`` of the lowest
-    ground of the blocks around it (``_block_floor``) cannot be an obstacle, since its
-    baseline is no lower than that, and is skipped before its baseline is sampled. On the
-    Fig. 6 scene most cells are open hills: 0.58 ms -> 0.23 ms per 360-bin map (best of
-    300, one core; bit-identical maps on 145k bins from fig6's databases).
+    Speed (same result bit for bit): the cells are visited block by block
+    (``_block_floor``); a block whose highest cell is within ``rise`` of the lowest ground
+    around it holds no obstacle and is skipped whole, and in the other blocks a cell within
+    ``rise`` of that floor is skipped before its baseline is sampled (its baseline is no
+    lower). The minimum per bin does not depend on the order of the cells. On fig6's
+    databases: 0.58 ms -> 0.14 ms per 360-bin map (best of 300, one core); maps identical
+    bit for bit to the cell-by-cell kernel (NaN cells, partial sectors, grid edges too).
     """
     ni, nj = heights.shape
     half_diag = cell * math.sqrt(0.5)
     ic = int(math.floor((pn - n0) / cell))
     jc = int(math.floor((pe - e0) / cell))
     reach = int(math.ceil((max_range + half_diag) / cell)) + 1
-    two_pi = 2.0 * math.pi
     for k in range(nbins):
         out[k] = max_range
     i_lo = max(0, ic - reach)
@@ -175,70 +187,87 @@ def _range_map_kernel(
     bj_hi = min(nj, j_hi + n_back)
     na = (bi_hi - bi_lo + nb - 1) // nb
     nbb = (bj_hi - bj_lo + nb - 1) // nb
-    bmin = np.empty((na, nbb), dtype=heights.dtype)
+    bmax = np.empty((na, nbb), dtype=heights.dtype)
     bfloor = np.empty((na, nbb), dtype=heights.dtype)
-    _block_floor(heights, bi_lo, bi_hi, bj_lo, bj_hi, nb, bmin, bfloor)
+    _block_floor(heights, bi_lo, bi_hi, bj_lo, bj_hi, nb, bmax, bfloor)
     icf = (pn - n0) / cell  # the helicopter's position in (fractional) cell units
     jcf = (pe - e0) / cell
-    for i in range(i_lo, i_hi):
-        dn = n0 + (i + 0.5) * cell - pn
-        di = i + 0.5 - icf
-        # Only the columns of this row that the scan circle reaches.
-        w2 = (max_range + half_diag) ** 2 - dn * dn
-        if w2 < 0.0:
+    # Block by block (the minimum per bin does not depend on the order of the cells);
+    # a block whose highest cell is within rise of its floor holds no obstacle.
+    for a in range(na):
+        for bb in range(nbb):
+            floor = bfloor[a, bb]
+            if bmax[a, bb] - floor <= rise:
+                continue
+            for i in range(max(i_lo, bi_lo + a * nb), min(i_hi, bi_lo + (a + 1) * nb)):
+                dn = n0 + (i + 0.5) * cell - pn
+                di = i + 0.5 - icf
+                for j in range(max(j_lo, bj_lo + bb * nb), min(j_hi, bj_lo + (bb + 1) * nb)):
+                    h = heights[i, j]
+                    if h - floor <= rise:
+                        continue  # no baseline can be low enough (see _block_floor)
+                    _cell_into_bins(
+                        heights, i, j, h, dn, di, n0, e0, cell, pe, icf, jcf, half_diag, az0,
+                        step, nbins, full, max_range, rise, n_back, out,
+                    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _cell_into_bins(
+    heights, i, j, h, dn, di, n0, e0, cell, pe, icf, jcf, half_diag, az0, step, nbins, full,
+    max_range, rise, n_back, out,
+):  # fmt: skip
+    """One candidate cell (i, j) of height h: the baseline test and, for an obstacle within
+    range, the minimum into every bin its angular extent overlaps."""
+    ni, nj = heights.shape
+    two_pi = 2.0 * math.pi
+    de = e0 + (j + 0.5) * cell - pe
+    r = math.sqrt(dn * dn + de * de)
+    r_near = r - half_diag
+    if r_near >= max_range:
+        return
+    # Baseline: the lowest ground on the window of the bearing before the cell,
+    # sampled every cell towards the helicopter (its own cell included when reached).
+    dj = j + 0.5 - jcf
+    base = h
+    inv_r = cell / r if r > 0.0 else 0.0
+    for m in range(1, n_back + 1):
+        f = 1.0 - m * inv_r
+        if f < 0.0:
+            f = 0.0
+        bi = int(math.floor(icf + f * di))
+        bj = int(math.floor(jcf + f * dj))
+        if 0 <= bi < ni and 0 <= bj < nj:
+            hb = heights[bi, bj]
+            if hb < base:
+                base = hb
+        if f == 0.0:
+            break
+    if h - base <= rise:
+        return
+    if r_near < 0.0:
+        r_near = 0.0
+    if r <= half_diag:  # the cell holds the helicopter's position: every bin
+        for k in range(nbins):
+            if r_near < out[k]:
+                out[k] = r_near
+        return
+    spread = math.asin(half_diag / r)
+    b = math.atan2(de, dn)
+    d = (b - az0) % two_pi
+    if not full and d > two_pi - 0.5 * step - spread:
+        d -= two_pi  # just left of the first bin
+    k_lo = int(math.ceil((d - spread) / step - 0.5))
+    k_hi = int(math.floor((d + spread) / step + 0.5))
+    for kk in range(k_lo, k_hi + 1):
+        if full:
+            k = kk % nbins
+        elif kk < 0 or kk >= nbins:
             continue
-        w_c = math.sqrt(w2) / cell + 1.0
-        for j in range(max(j_lo, int(jcf - w_c)), min(j_hi, int(jcf + w_c) + 1)):
-            de = e0 + (j + 0.5) * cell - pe
-            r = math.sqrt(dn * dn + de * de)
-            r_near = r - half_diag
-            if r_near >= max_range:
-                continue
-            h = heights[i, j]
-            if h - bfloor[(i - bi_lo) // nb, (j - bj_lo) // nb] <= rise:
-                continue  # no baseline can be low enough (see _block_floor)
-            # Baseline: the lowest ground on the window of the bearing before the cell,
-            # sampled every cell towards the helicopter (its own cell included when reached).
-            dj = j + 0.5 - jcf
-            base = h
-            inv_r = cell / r if r > 0.0 else 0.0
-            for m in range(1, n_back + 1):
-                f = 1.0 - m * inv_r
-                if f < 0.0:
-                    f = 0.0
-                bi = int(math.floor(icf + f * di))
-                bj = int(math.floor(jcf + f * dj))
-                if 0 <= bi < ni and 0 <= bj < nj:
-                    hb = heights[bi, bj]
-                    if hb < base:
-                        base = hb
-                if f == 0.0:
-                    break
-            if h - base <= rise:
-                continue
-            if r_near < 0.0:
-                r_near = 0.0
-            if r <= half_diag:  # the cell holds the helicopter's position: every bin
-                for k in range(nbins):
-                    if r_near < out[k]:
-                        out[k] = r_near
-                continue
-            spread = math.asin(half_diag / r)
-            b = math.atan2(de, dn)
-            d = (b - az0) % two_pi
-            if not full and d > two_pi - 0.5 * step - spread:
-                d -= two_pi  # just left of the first bin
-            k_lo = int(math.ceil((d - spread) / step - 0.5))
-            k_hi = int(math.floor((d + spread) / step + 0.5))
-            for kk in range(k_lo, k_hi + 1):
-                if full:
-                    k = kk % nbins
-                elif kk < 0 or kk >= nbins:
-                    continue
-                else:
-                    k = kk
-                if r_near < out[k]:
-                    out[k] = r_near
+        else:
+            k = kk
+        if r_near < out[k]:
+            out[k] = r_near
 
 
 def compute_range_map(database, p_ne, psi_rad: float, params: GuidanceParams) -> RangeMap:
