@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -142,3 +143,37 @@ def test_run_open_air_demo_writes_parquet(tmp_path):
     t = table.column("t_s").to_numpy()
     assert len(t) == round(DEMO_DURATION_S * AP.slow_rate_hz) + 1  # one row per slow step
     np.testing.assert_allclose(np.diff(t), 1.0 / AP.slow_rate_hz, atol=1e-12)
+
+
+# Closed-loop flights (guidance, sensor and all, sim.loop.fly): the bank stays within
+# phi_max. Tolerance 1 deg: the fast loop's attitude reference never leaves +-phi_max (the
+# force inverse's command is clipped to it and the critically damped reference cannot
+# overshoot, tests/test_fast_loop.py), so the flown bank exceeds phi_max only by the fast
+# loop's tracking error at the peak; the largest measured in the Sec. IV flights and the
+# test scenes is 0.2 deg (fig6: 30.2 deg). 1 deg is well below what the autopilot without
+# lag compensation and reference did (closed_row 31.9 deg, fig6 39.0 deg).
+BANK_TOLERANCE_DEG = 1.0
+SCENES = Path(__file__).parent / "data" / "scenarios"
+
+
+def _closed_loop_max_bank(name_or_path):
+    from noeflight.scenario.load import load_scenario
+    from noeflight.sim.loop import fly
+
+    sc = load_scenario(name_or_path)
+    r = fly(sc)
+    assert r.summary["outcome"] == "reached"
+    phi_max = sc.autopilot_params().phi_max_deg
+    return float(np.max(np.abs(r.log.column("phi_deg").to_numpy()))), phi_max
+
+
+def test_closed_loop_bank_within_phi_max_closed_row():
+    # closed_row: a sealed row of trees, a hover-turn and reversals (measured 26.1 deg).
+    bank, phi_max = _closed_loop_max_bank(SCENES / "closed_row.toml")
+    assert bank <= phi_max + BANK_TOLERANCE_DEG
+
+
+@pytest.mark.slow
+def test_closed_loop_bank_within_phi_max_fig6():
+    bank, phi_max = _closed_loop_max_bank("fig6")  # measured 30.2 deg
+    assert bank <= phi_max + BANK_TOLERANCE_DEG

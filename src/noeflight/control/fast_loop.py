@@ -1,9 +1,20 @@
 """Fast-time-scale controller and kinematic inverse (Sec. II.B, after the paper's Ref. 4).
 
-1. A linear law on the Euler angular accelerations, from the attitude command of the force
-   inverse and the angular state (second-order error dynamics, ``omega_f``, ``zeta_f``):
-   ``eta_dd = omega_f^2 (eta_c - eta) + 2 zeta_f omega_f (eta_dot_c - eta_dot)``,
-   ``eta = (phi, theta, psi)``, the heading error wrapped to [-pi, pi).
+0. Attitude reference (design choice, not in the paper; ``attitude_reference_step``): the
+   roll and pitch commands of the force inverse (steps every slow-loop period, already
+   clipped to +-phi_max by the autopilot) pass through a critically damped second-order
+   model at ``omega_r``; it gives the fast loop a smooth command with its rate and
+   acceleration to feed forward. Critically damped (zeta = 1) because its impulse response
+   is never negative: the reference is a weighted average of past commands and of its
+   start, so it never leaves [-phi_max, phi_max] (an underdamped one overshoots a step).
+   It is advanced exactly for a command held over the fast period (the matrix exponential).
+1. A linear law on the Euler angular accelerations, from the attitude command and the
+   angular state (second-order error dynamics, ``omega_f``, ``zeta_f``), with the
+   reference's acceleration fed forward:
+   ``eta_dd = eta_dd_c + omega_f^2 (eta_c - eta) + 2 zeta_f omega_f (eta_dot_c - eta_dot)``,
+   ``eta = (phi, theta, psi)``, the heading error wrapped to [-pi, pi). The heading command
+   is not filtered: its rate feed-forward comes from the autopilot (and its acceleration
+   feed-forward is zero).
 2. The kinematic inverse: ``omega_B = E(phi, theta) eta_dot`` (``frames.euler_rates_to_body``)
    so ``omega_dot_B = E eta_dd + E_dot eta_dot``.
 3. The moment inverse of the helicopter model: Euler's equations give the control angular
@@ -11,14 +22,25 @@
    the model's control moments are linear in the disc tilts (a1, b1) and the tail-rotor
    pitch (``L = L_lat b1 + L_tr dtr + L_coll dth0`` ...), a 3x3 solve with the collective
    at its current actuator position; cyclic and pedal follow from the rigging.
-4. The SCAS is a known function of the state (``vehicle.model.scas_compiled``): the
+4. Lag compensation (design choice, not in the paper; ``lag_lead_command``): steps 1-3 give
+   the *steady* actuator position that would produce the wanted disc tilt (and tail-rotor
+   pitch). Between stick and disc there are two first-order lags, the actuator (0.05 s) and
+   the flapping (0.09 s); uncompensated they add ~30 deg of phase at omega_f = 4 rad/s,
+   which cost 16 % roll overshoot in attitude steps and a bank beyond phi_max in the closed
+   loop. Both lagged states are measured (the state vector holds them), so the stick is
+   found by backstepping through them: the tilt is driven towards its wanted value with
+   time constant ``tau_flap / n`` and the actuator towards the position that needs, with
+   ``tau_act / n`` (``n = lag_speedup``; n = 1 is the uncompensated law exactly).
+5. The SCAS is a known function of the state (``vehicle.model.scas_compiled``): the
    actuators are driven to (pilot stick + SCAS), so the stick is the wanted actuator
    position minus the SCAS output.
 
 Named simplifications:
-- The flapping (0.09 s) and actuator (0.05 s) lags between the stick and the disc tilt are
-  not inverted: the tilt is assumed to follow the stick at once. They add ~30 deg of phase
-  at omega_f = 4 rad/s, which the damping zeta_f = 0.9 absorbs (closed-loop tests).
+- The lag compensation holds the wanted tilt constant over the lag (its rate is not fed
+  forward): the chain stick -> tilt keeps lags of tau / n (n = 3: 0.017 s + 0.030 s) instead
+  of being inverted exactly, which would need the time derivative of the wanted tilt.
+- The collective is not compensated (the thrust follows the slow loop's collective through
+  its own 0.1 s actuator and 0.136 s inflow lags).
 - Travel limits are applied last (clipping), without priority between channels.
 """
 
@@ -32,7 +54,7 @@ from numba import njit
 from noeflight.frames import euler_rates_to_body
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import aero_accelerations, scas_compiled
-from noeflight.vehicle.state import I_ACT, I_OMEGA, I_Q, I_V
+from noeflight.vehicle.state import I_A1, I_ACT, I_B1, I_OMEGA, I_Q, I_V
 
 TWO_PI = 2.0 * math.pi
 
@@ -64,11 +86,62 @@ def euler_rates(phi, theta, p, q, r):
     return phi_d, theta_d, psi_d
 
 
+def reference_transition(omega_r: float, dt: float) -> np.ndarray:
+    """exp(A dt) of the critically damped reference ``e_dd = -omega_r^2 e - 2 omega_r e_dot``
+    (e = reference - command, command held): ``exp(-w t) [[1 + w t, t], [-w^2 t, 1 - w t]]``."""
+    w = float(omega_r)
+    d = math.exp(-w * dt)
+    return np.array([[d * (1.0 + w * dt), d * dt], [-d * w * w * dt, d * (1.0 - w * dt)]])
+
+
 @njit(cache=True)
-def fast_loop_core(P, Minv, x, att_c, rate_c, coll_cmd, omega_f, zeta_f):
+def attitude_reference_step(ref, target, yaw_rate_ff, omega_r, F, att_c, rate_c, acc_c):
+    """Step 0: fill the fast loop's command (att_c, rate_c, acc_c) for this fast step from the
+    reference state ``ref`` (rows roll, pitch; columns angle, rate) and the force inverse's
+    ``target`` (phi, theta, psi), then advance ``ref`` by one fast period (``F`` from
+    ``reference_transition``) with the target held. Heading: the target and the given rate
+    feed-forward, no acceleration feed-forward."""
+    w2 = omega_r * omega_r
+    for i in range(2):
+        pos = ref[i, 0]
+        rate = ref[i, 1]
+        e = pos - target[i]
+        att_c[i] = pos
+        rate_c[i] = rate
+        acc_c[i] = -w2 * e - 2.0 * omega_r * rate
+        ref[i, 0] = target[i] + F[0, 0] * e + F[0, 1] * rate
+        ref[i, 1] = F[1, 0] * e + F[1, 1] * rate
+    att_c[2] = target[2]
+    rate_c[2] = yaw_rate_ff
+    acc_c[2] = 0.0
+
+
+@njit(cache=True)
+def lag_lead_command(z_w, z, act, tau_z, tau_a, n):
+    """Step 4: the actuator command (stick + SCAS) for the chain
+    ``act_dot = (c - act) / tau_a``, ``z_dot = (act - z) / tau_z`` (z: the disc tilt in
+    actuator units, tilt / rigging gain), so that z goes to its wanted steady value z_w.
+
+    Backstepping on the measured z and act: the wanted tilt rate is
+    ``z_dot_w = n (z_w - z) / tau_z``, which needs ``act_w = z + tau_z z_dot_w``; the
+    actuator is driven to it as ``act_dot = act_w_dot + n (act_w - act) / tau_a``, with
+    ``act_w_dot = (1 - n) z_dot`` (z_w held, see the module's simplifications). Then
+    ``act - act_w`` decays with tau_a / n and z follows z_w with tau_z / n. For tau_z = 0
+    (no second lag: the pedal) ``c = act + n (z_w - act)``. n = 1 gives c = z_w."""
+    if tau_z <= 0.0:
+        return act + n * (z_w - act)
+    z_dot = (act - z) / tau_z
+    act_w = z + n * (z_w - z)
+    return act + tau_a * (1.0 - n) * z_dot + n * (act_w - act)
+
+
+@njit(cache=True)
+def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, lag_n):
     """Stick [long, lat, coll, ped] for attitude command att_c = (phi, theta, psi), Euler-rate
-    feed-forward rate_c, collective stick coll_cmd. Also returns the wanted body angular
-    acceleration (for logs and tests): (stick, omega_dot_des)."""
+    and Euler-acceleration feed-forward rate_c and acc_c, collective stick coll_cmd;
+    ``lag_n`` the speed-up of the compensated actuator and flapping lags (step 4;
+    1 = uncompensated). Also returns the
+    wanted body angular acceleration (for logs and tests): (stick, omega_dot_des)."""
     phi, theta, psi = euler_of_state(x)
     p = x[I_OMEGA]
     q = x[I_OMEGA + 1]
@@ -78,9 +151,9 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, coll_cmd, omega_f, zeta_f):
     w2 = omega_f * omega_f
     c1 = 2.0 * zeta_f * omega_f
     e_psi = (att_c[2] - psi + math.pi) % TWO_PI - math.pi
-    edd0 = w2 * (att_c[0] - phi) + c1 * (rate_c[0] - phi_d)
-    edd1 = w2 * (att_c[1] - theta) + c1 * (rate_c[1] - theta_d)
-    edd2 = w2 * e_psi + c1 * (rate_c[2] - psi_d)
+    edd0 = acc_c[0] + w2 * (att_c[0] - phi) + c1 * (rate_c[0] - phi_d)
+    edd1 = acc_c[1] + w2 * (att_c[1] - theta) + c1 * (rate_c[1] - theta_d)
+    edd2 = acc_c[2] + w2 * e_psi + c1 * (rate_c[2] - psi_d)
     # 2. kinematic inverse: omega_dot = E eta_dd + E_dot eta_dot
     E = euler_rates_to_body(phi, theta)
     sf, cf = math.sin(phi), math.cos(phi)
@@ -128,7 +201,17 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, coll_cmd, omega_f, zeta_f):
     act_long = a1 / P[hp.P_LONG_GAIN]
     act_lat = b1 / P[hp.P_LAT_GAIN]
     act_ped = (P[hp.P_TR_BIAS] - (P[hp.P_THTR_REF] + dtr)) / P[hp.P_PED_GAIN]
-    # 4. subtract the SCAS (a known function of the state)
+    # 4. lag compensation through the measured flapping and actuator states
+    if lag_n != 1.0:
+        tau_f = P[hp.P_TAU_F]
+        act_long = lag_lead_command(
+            act_long, x[I_A1] / P[hp.P_LONG_GAIN], x[I_ACT], tau_f, P[hp.P_ACT_TAU], lag_n
+        )
+        act_lat = lag_lead_command(
+            act_lat, x[I_B1] / P[hp.P_LAT_GAIN], x[I_ACT + 1], tau_f, P[hp.P_ACT_TAU + 1], lag_n
+        )
+        act_ped = lag_lead_command(act_ped, 0.0, x[I_ACT + 3], 0.0, P[hp.P_ACT_TAU + 3], lag_n)
+    # 5. subtract the SCAS (a known function of the state)
     d_long, d_lat, d_ped = scas_compiled(P, x)
     stick = np.empty(4)
     stick[0] = _clip(act_long - d_long, P[hp.P_ACT_MIN + 0], P[hp.P_ACT_MAX + 0])

@@ -31,6 +31,18 @@ class AutopilotParams:
     # Fast-time-scale controller: second-order attitude error dynamics
     fast_omega_rad_s: float = 4.0
     fast_zeta: float = 0.9
+    # Attitude reference of the fast loop (fast_loop.py, step 0): critically damped at this
+    # natural frequency. 4 rad/s (chosen): the bandwidth of the attitude loop it feeds, so the
+    # flown attitude responds about as fast as before the reference existed (90 % of a step in
+    # 0.97 s instead of 0.8 s), while staying > 5x faster than 1 / tau_v.
+    attitude_ref_omega_rad_s: float = 4.0
+    # Lag compensation of the fast loop (fast_loop.py, step 4): the measured actuator (0.05 s)
+    # and flapping (0.09 s) lags are driven n times faster by backstepping through them;
+    # 1 = uncompensated. 3 (chosen, measured on attitude steps and the Sec. IV flights): the
+    # remaining 0.047 s of lag costs ~10 deg of phase at omega_f; the stick's high-frequency
+    # gain grows as n^2 = 9, so larger n saturates the cyclic on the slow loop's command steps.
+    # The discrete chain (stick held 0.01 s against tau_act / n) is stable for n < 11.
+    lag_speedup: float = 3.0
     # Aerodynamic force inverse: below blend_lo the attitude is solved in the heading frame
     # (wind axes are undefined at zero airspeed), above blend_hi in the wind frame, smoothly
     # in between (horizontal speed). Chosen: at 1.5 m/s a 0.5 m/s^2 side acceleration turns
