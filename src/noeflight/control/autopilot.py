@@ -6,6 +6,12 @@ force inverse turns it into the attitude command and the collective; at ``fast_r
 fast-time-scale controller and kinematic inverse turn the attitude command into cyclic and
 pedal. Both rates must divide the base rate of the closed loop (``sim.rates``).
 
+Bank and pitch within phi_max (design choices, see ``slow_update`` and ``fast_loop.py``):
+the force inverse's roll and pitch commands are clipped to +-phi_max (the envelope's angle,
+Eqs. 7-8), pass a critically damped attitude reference (which cannot overshoot them) and
+are tracked with rate and acceleration feed-forward, the actuator and flapping lags
+compensated. Measured max |bank| (Sec. IV fig6): 39.0 deg before, 30.2 deg after.
+
 Heading: in forward flight the force inverse's wind frame points the nose along the air
 velocity (zero sideslip); in hover it is commanded directly. ``PathCommand.heading_rad``
 (a hover-turn) moves the commanded hover heading towards it at ``hover_turn_rate_deg_s``;
@@ -20,7 +26,9 @@ Usage (the closed loop)::
         plant.step(stick)
 
 Everything a log needs is an attribute after each update: ``a_c_W``, ``a_d_W``, ``k``,
-``envelope_case``, ``v_Hd_W``, ``attitude_cmd_rad``, ``collective_cmd``, ``stick``, ...
+``envelope_case``, ``v_Hd_W``, ``attitude_cmd_rad`` (the clipped force-inverse command),
+``attitude_ref`` and ``fast_att_cmd_rad`` (the reference the fast loop tracked),
+``collective_cmd``, ``stick``, ...
 """
 
 from __future__ import annotations
