@@ -174,9 +174,9 @@ class World:
         e = e_min + s * np.arange(nj)
         nn, ee = np.meshgrid(n, e, indexing="ij")
         z = self.terrain.height(nn, ee)
-        r = self._trepr
         self.terrain_spacing_m = s
-        self.terrain_mesh_error_m = float(_grid_error(r.kind, r.fp, r.waves, r.grid, n, e, z))
+        self._mesh_axes = (n, e)  # for terrain_mesh_error_m, measured when first asked
+        self._mesh_error_m: float | None = None
         verts = np.stack([nn.ravel(), ee.ravel(), -z.ravel()], 1)
         idx = np.arange(ni * nj).reshape(ni, nj)
         a = idx[:-1, :-1].ravel()
@@ -203,6 +203,20 @@ class World:
             dists=np.zeros(1, np.float32),
             query="DISTANCE",
         )
+
+    @property
+    def terrain_mesh_error_m(self) -> float:
+        """Largest |mesh - terrain| (m) at the triangles' centroids and diagonal midpoints.
+
+        Measured on first use, not at build: it costs as much as the rest of the terrain
+        mesh (0.22 s of a fig6 world's 0.6 s) and only tests and benchmarks read it."""
+        if self._mesh_error_m is None:
+            n, e = self._mesh_axes
+            nn, ee = np.meshgrid(n, e, indexing="ij")
+            z = self.terrain.height(nn, ee)
+            r = self._trepr
+            self._mesh_error_m = float(_grid_error(r.kind, r.fp, r.waves, r.grid, n, e, z))
+        return self._mesh_error_m
 
     @property
     def mesh(self) -> tuple[np.ndarray, np.ndarray]:
