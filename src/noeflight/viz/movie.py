@@ -64,13 +64,16 @@ def write_movie(result, scene: Scene, path, params: VizParams | None = None) -> 
     fig, ax = draw_topview(result, scene, params)
     fig.set_size_inches(w_px / MOVIE_DPI, h_px / MOVIE_DPI)
     fig.set_dpi(MOVIE_DPI)
-    map_box = (0.08, 0.34, 0.9, 0.6)  # figure fractions: the map above the profile
+    map_box = (0.1, 0.38, 0.88, 0.56)  # figure fractions: the map above the profile
     ax.set_position(map_box)
     ax.get_legend().remove()
+    ax.set_xlabel("east (m)", fontsize=8, labelpad=1)
+    ax.set_ylabel("north (m)", fontsize=8, labelpad=1)
+    ax.tick_params(labelsize=7)
     ax.set_aspect("auto")  # the window below keeps one scale: its sides follow the box
     half_n = 0.5 * params.movie_window_m
     half_e = half_n * (map_box[2] * w_px) / (map_box[3] * h_px)
-    prof = fig.add_axes((0.08, 0.07, 0.9, 0.2))
+    prof = fig.add_axes((0.1, 0.08, 0.88, 0.2))
     prof.fill_between(d, np.nanmin(ht) - 1.0, ht, color="#8b6b3d", alpha=0.5, lw=0)
     prof.plot(d, h, color="#1f77b4", lw=1.0)
     prof.set_xlabel("distance (m)", fontsize=7)
