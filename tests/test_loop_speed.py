@@ -186,3 +186,12 @@ def test_pipeline_flight_is_deterministic():
         else:
             assert x.to_numpy().tobytes() == y.to_numpy().tobytes()
     assert r1.events == r2.events
+
+
+def test_background_cast_chunks_halve_and_cover_the_batch():
+    from noeflight.world.world import _halving_bounds
+
+    b = _halving_bounds(16384, 256)
+    assert b.tolist() == [0, 8192, 12288, 14336, 15360, 15872, 16128, 16384]
+    assert _halving_bounds(100, 256).tolist() == [0, 100]
+    assert _halving_bounds(0, 256).tolist() == [0]

@@ -106,6 +106,21 @@ def _surface_many(n, e, kind, fp, waves, grid, prims, cell_start, cell_items, gp
         out[q] = h
 
 
+def _halving_bounds(n: int, min_chunk: int) -> np.ndarray:
+    """Chunk bounds of a background cast: each chunk half of what is left (at least
+    ``min_chunk`` rays). A helper casting while the caller runs Python gets the GIL back
+    between two chunks only when CPython forces a switch (every 5 ms), so it must need it
+    rarely: it casts the first half in one call. The caller, once at ``finish()``, takes
+    the small chunks of the end (Embree releases the GIL, so the helper takes more then).
+    Measured on fig6 with the sensor pipeline: 38x real time against 31x with 16 equal
+    chunks (two runs each, 1 frame = 16384 rays)."""
+    bounds = [0]
+    while bounds[-1] < n:
+        left = n - bounds[-1]
+        bounds.append(bounds[-1] + min(left, max(min_chunk, left // 2)))
+    return np.array(bounds)
+
+
 class RayCastJob:
     """A ray cast running on helper threads (``World.cast_rays_start``)."""
 
@@ -279,8 +294,13 @@ class World:
             if self._pool is not None:
                 self._pool.shutdown()
             self._pool = ThreadPoolExecutor(max_workers=helpers)
-        n_chunks = max(1, min((helpers + 1) * CAST_CHUNKS_PER_THREAD, n // CAST_MIN_RAYS_PER_CHUNK))
-        bounds = np.linspace(0, n, n_chunks + 1).astype(int)
+        if wait_start:
+            n_chunks = max(
+                1, min((helpers + 1) * CAST_CHUNKS_PER_THREAD, n // CAST_MIN_RAYS_PER_CHUNK)
+            )
+            bounds = np.linspace(0, n, n_chunks + 1).astype(int)
+        else:
+            bounds = _halving_bounds(n, CAST_MIN_RAYS_PER_CHUNK)
         nxt = itertools.count()  # next(count) is atomic under the GIL
         started = threading.Semaphore(0)
         futs = [
