@@ -9,6 +9,15 @@ integrate (6-DOF helicopter, RK4) -> judge (collision against the true world, go
 Every component runs on integer ticks of the base rate (``sim.rates``); time is ``k * dt``.
 Randomness: the world draws from ``SeedSequence(seed)`` (so a saved scenario rebuilds the
 same world for the report); the sensor noise from an independent stream of the same seed.
+
+Speed (``benchmarks/bench_loop.py`` prints where the time goes): per 0.1 s of fig6 flight
+the range image costs ~1.4-2.2 ms (Embree, 16384 rays; shared between ``sensor_threads``),
+the guidance cycle ~0.85 ms, two log rows ~0.24 ms (the clearance query, against the
+terrain mostly), ten autopilot + plant ticks ~0.14 ms. ``summary["timing_s"]`` holds the
+totals per stage (and ``setup``: world, trim, components). The optional sensor pipeline
+(``fly(..., sensor_pipeline=True)``) casts each frame on a helper thread while the rest runs
+and fuses it one sensor period later: a named latency, so a different (still deterministic)
+flight.
 """
 
 from __future__ import annotations
