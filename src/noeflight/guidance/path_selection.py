@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from noeflight.frames import wrap_pi
+from noeflight.guidance import _kernels
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.range_map import RangeMap
 
@@ -104,10 +105,43 @@ def _exit_ranges(delta: np.ndarray, length: float, half_width: float) -> np.ndar
     return np.where(c > 0.0, np.maximum(rect, cap), 0.0)
 
 
+def _map_arrays(rmap: RangeMap) -> tuple[np.ndarray, np.ndarray] | None:
+    """(bearing, range) as contiguous float64 for the kernels; None for other dtypes (then the
+    numpy code runs, whose arithmetic would be in that dtype)."""
+    b, r = rmap.bearing_rad, rmap.range_m
+    if (
+        isinstance(b, np.ndarray)
+        and isinstance(r, np.ndarray)
+        and b.dtype == np.float64
+        and r.dtype == np.float64
+    ):
+        return np.ascontiguousarray(b), np.ascontiguousarray(r)
+    return None
+
+
 def corridor_is_clear(
     rmap: RangeMap, bearing_rad: float, length_m: float, half_width_m: float
 ) -> bool:
     """True when no obstacle of the map lies in the corridor to ``length_m`` on the bearing."""
+    arrays = _map_arrays(rmap)
+    if arrays is None:
+        return _corridor_is_clear_numpy(rmap, bearing_rad, length_m, half_width_m)
+    w = float(half_width_m)
+    return _kernels.corridor_clear(
+        *arrays,
+        float(rmap.max_range_m),
+        float(bearing_rad),
+        float(length_m),
+        w,
+        w**2,
+        _AHEAD_COS,
+    )
+
+
+def _corridor_is_clear_numpy(
+    rmap: RangeMap, bearing_rad: float, length_m: float, half_width_m: float
+) -> bool:
+    """corridor_is_clear in numpy: the arithmetic the kernel follows (its reference)."""
     obstacle = rmap.range_m < rmap.max_range_m
     if not obstacle.any():
         return True
@@ -119,6 +153,20 @@ def corridor_is_clear(
 def corridor_free_length(rmap: RangeMap, bearing_rad: float, half_width_m: float) -> float:
     """How far the helicopter's disc of radius ``half_width_m`` can move along the bearing
     before it touches an obstacle of the map (``max_range_m`` when nothing is in the way)."""
+    arrays = _map_arrays(rmap)
+    if arrays is None:
+        return _corridor_free_length_numpy(rmap, bearing_rad, half_width_m)
+    w = float(half_width_m)
+    found, x_min = _kernels.corridor_free_length(
+        *arrays, float(rmap.max_range_m), float(bearing_rad), w, w**2, _AHEAD_COS
+    )
+    if not found:
+        return float(rmap.max_range_m)
+    return float(max(0.0, min(float(x_min), rmap.max_range_m)))
+
+
+def _corridor_free_length_numpy(rmap: RangeMap, bearing_rad: float, half_width_m: float) -> float:
+    """corridor_free_length in numpy: the arithmetic the kernel follows (its reference)."""
     r = rmap.range_m
     delta = rmap.bearing_rad - bearing_rad
     along = r * np.cos(delta)
@@ -141,6 +189,54 @@ def turning_candidates(
     """Candidate paths to turning points, (left, right), each in order of increasing deviation
     from the reference bearing, within the max-deviation envelope and (when ``heading_rad`` is
     given) within ``search_envelope_deg`` of the heading. Not yet checked clear."""
+    arrays = _map_arrays(rmap)
+    if arrays is None:
+        return _turning_candidates_numpy(
+            rmap, p_ne, ref_bearing_rad, half_width_m, params, heading_rad
+        )
+    bearing, r = arrays
+    p = np.asarray(p_ne, dtype=float)[:2]
+    out = np.empty((2 * len(r), 8))  # at most one candidate per bin and side
+    count = _kernels.turning_candidates(
+        r,
+        bearing,
+        float(rmap.max_range_m),
+        float(rmap.step_rad),
+        bool(rmap.full_circle),
+        float(params.turning_point_jump_m),
+        float(p[0]),
+        float(p[1]),
+        float(ref_bearing_rad),
+        float(half_width_m),
+        math.radians(params.max_deviation_deg),
+        heading_rad is not None,
+        0.0 if heading_rad is None else float(heading_rad),
+        math.radians(params.search_envelope_deg),
+        float(params.turning_point_extend_m),
+        out,
+    )
+    left: list[TurningPath] = []
+    right: list[TurningPath] = []
+    for b, length, end_n, end_e, edge_n, edge_e, dev, side in out[:count].tolist():
+        if side == 0.0:
+            left.append(TurningPath("left", b, length, (end_n, end_e), (edge_n, edge_e), dev))
+        else:
+            right.append(TurningPath("right", b, length, (end_n, end_e), (edge_n, edge_e), dev))
+    left.sort(key=lambda t: abs(t.deviation_rad))
+    right.sort(key=lambda t: abs(t.deviation_rad))
+    return left, right
+
+
+def _turning_candidates_numpy(
+    rmap: RangeMap,
+    p_ne,
+    ref_bearing_rad: float,
+    half_width_m: float,
+    params: GuidanceParams,
+    heading_rad: float | None = None,
+) -> tuple[list[TurningPath], list[TurningPath]]:
+    """turning_candidates in numpy and Python: the arithmetic the kernel follows (its
+    reference)."""
     r = rmap.range_m
     jump = params.turning_point_jump_m
     half = 0.5 * rmap.step_rad
