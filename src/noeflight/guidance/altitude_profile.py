@@ -39,6 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from noeflight.guidance import _kernels
+
 SAMPLES_PER_CELL = 2  # path samples per database cell: no cell is stepped over
 
 
@@ -56,7 +58,28 @@ def footprint_heights(database, pts_ne: np.ndarray, radius_m: float) -> np.ndarr
 
     Cells outside the database's grid are clipped to its border (the helicopter stays in the
     centre subgrid, 300 m from any border, far beyond the look-ahead).
+
+    Compiled (``_kernels.footprint_heights``, the same arithmetic). Where a row's maximum is a
+    zero reached by both +0.0 and -0.0 the sign numpy's reduction gives depends on its order,
+    so then numpy's result is returned (``_footprint_heights_numpy``), as for a non-float
+    height grid.
     """
+    pts = np.ascontiguousarray(np.asarray(pts_ne, dtype=float).reshape(-1, 2))
+    heights = database.heights
+    if not (isinstance(heights, np.ndarray) and heights.dtype in (np.float32, np.float64)):
+        return _footprint_heights_numpy(database, pts, radius_m)
+    n0, e0 = database.origin_ne
+    out = np.empty(len(pts))
+    ambiguous = _kernels.footprint_heights(
+        heights, float(n0), float(e0), float(database.cell_m), pts, float(radius_m), out
+    )
+    if ambiguous:
+        return _footprint_heights_numpy(database, pts, radius_m)
+    return out
+
+
+def _footprint_heights_numpy(database, pts_ne: np.ndarray, radius_m: float) -> np.ndarray:
+    """footprint_heights in numpy: the arithmetic the kernel follows (its reference)."""
     pts = np.asarray(pts_ne, dtype=float).reshape(-1, 2)
     cell = float(database.cell_m)
     n0, e0 = database.origin_ne

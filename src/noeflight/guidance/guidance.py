@@ -37,7 +37,7 @@ from noeflight.guidance.path_selection import (
     corridor_is_clear,
 )
 from noeflight.guidance.range_map import RangeMap, compute_range_map
-from noeflight.guidance.reference_point import ReferencePoint, reference_point
+from noeflight.guidance.reference_point import PreparedRoute, ReferencePoint, reference_point
 from noeflight.guidance.safe_speed import climb_limited_speed, safe_speed
 from noeflight.vehicle.geometry import BodyShape
 
@@ -84,9 +84,17 @@ class _GuidanceBase:
         self._mode: str | None = None
 
     # ---- shared pieces ----
+    def _prepared_route(self) -> PreparedRoute:
+        """``self.route``'s arrays, rebuilt only when the route has changed."""
+        key = tuple(self.route)
+        if getattr(self, "_route_key", None) != key:
+            self._route_key = key
+            self._route_arrays = PreparedRoute.of(key)
+        return self._route_arrays
+
     def _reference(self, p_ne) -> ReferencePoint:
         ref = reference_point(
-            self.route,
+            self._prepared_route(),
             p_ne,
             self.speed_mps * self.params.reference_lookahead_s,
             self.params.far_off_route_m,

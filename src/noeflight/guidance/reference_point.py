@@ -38,6 +38,22 @@ class ReferencePoint:
     leading_back: bool  # True when the point lies off the route, leading the helicopter back
 
 
+@dataclass(frozen=True)
+class PreparedRoute:
+    """A route's arrays, built once: ``route_array`` and its ``route_arc_lengths``."""
+
+    waypoints_ne: np.ndarray  # (N, 2), repeated points removed
+    s_cum_m: np.ndarray  # (N,) arc length at each waypoint
+
+    @staticmethod
+    def of(route) -> PreparedRoute:
+        w = route_array(route)
+        w.flags.writeable = False  # shared by every call: nobody may change it
+        s_cum = route_arc_lengths(w)
+        s_cum.flags.writeable = False
+        return PreparedRoute(w, s_cum)
+
+
 def route_array(route) -> np.ndarray:
     """(N, 2) float64 waypoints with repeated points removed."""
     w = np.asarray(route, dtype=float).reshape(-1, 2)
@@ -106,9 +122,13 @@ def reference_point(
 
     The helicopter's closest point is searched on the route between arc lengths ``s_min`` and
     ``s_min + window_m`` (the guidance passes its last progress and
-    ``GuidanceParams.progress_window_m``)."""
-    w = route_array(route)
-    s_cum = route_arc_lengths(w)
+    ``GuidanceParams.progress_window_m``). ``route`` may be a ``PreparedRoute`` (built once:
+    the guidance's, as rebuilding the arrays cost a third of this call)."""
+    if isinstance(route, PreparedRoute):
+        w, s_cum = route.waypoints_ne, route.s_cum_m
+    else:
+        w = route_array(route)
+        s_cum = route_arc_lengths(w)
     p = np.asarray(p_ne, dtype=float)[:2]
     s, _, dist = project_on_route(w, s_cum, p, s_min, s_min + window_m)
     on_route = point_at(w, s_cum, s + lookahead_m)
