@@ -91,10 +91,12 @@ def corridor_free_length(
     best = np.inf
     for k in range(rng.shape[0]):
         r = rng[k]
+        if not r < max_range:
+            continue  # no obstacle (or NaN): never a hit, its trigonometry is not needed
         delta = bearing[k] - path_bearing
         along = r * math.cos(delta)
         cross = r * abs(math.sin(delta))
-        if r < max_range and along > ahead_cos * r and cross < half_width:
+        if along > ahead_cos * r and cross < half_width:
             x = along - math.sqrt(half_width_sq - cross * cross)
             if not found or x < best:
                 best = x
