@@ -136,11 +136,13 @@ def guidance_parts() -> None:
 
 def main(argv: list[str]) -> None:
     repeat = 1 if "--quick" in argv else REPEAT
-    fly_config("default (sensor_threads=2)", repeat)
-    fly_config("sensor on one thread (sensor_threads=1)", repeat, sensor_threads=1)
+    fly_config("default (sensor pipeline on, sensor_threads=2)", repeat)
     fly_config(
-        "sensor pipeline (one-frame latency: a different flight)", repeat, sensor_pipeline=True
+        "no pipeline (sim.sensor_pipeline = false: a different flight)",
+        repeat,
+        sensor_pipeline=False,
     )
+    fly_config("no pipeline, sensor on one thread", repeat, sensor_pipeline=False, sensor_threads=1)
     guidance_parts()
 
 

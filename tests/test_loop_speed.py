@@ -161,7 +161,7 @@ def test_pipeline_fuses_each_frame_one_sensor_period_later():
     from noeflight.sim.loop import fly
 
     sc = _short_fig6(0.5)
-    plain = fly(sc, snapshots=(0.0,))
+    plain = fly(sc, snapshots=(0.0,), sensor_pipeline=False)
     piped = fly(sc, snapshots=(0.0,), sensor_pipeline=True)
     (a,) = plain.snapshots
     (b,) = piped.snapshots  # asked for t = 0: the first frame is fused at the next tick

@@ -215,6 +215,11 @@ class Route(_Model):
 class Sim(_Model):
     base_rate_hz: PositiveReal = BASE_RATE_HZ
     log_rate_hz: PositiveReal = LOG_RATE_HZ
+    # The sensor pipeline (sim.loop): the range image taken at t is cast on a helper thread
+    # while the guidance and the autopilot run, and is in the database from t + one sensor
+    # period. A named one-frame latency (0.1 s at 10 Hz), as any real range sensor and its
+    # processing have; false gives the zero-latency loop (sense and guide in one cycle).
+    sensor_pipeline: StrictBool = True
 
 
 class Vehicle(_Model):

@@ -14,10 +14,9 @@ Speed (``benchmarks/bench_loop.py`` prints where the time goes): per 0.1 s of fi
 the range image costs ~1.4-2.2 ms (Embree, 16384 rays; shared between ``sensor_threads``),
 the guidance cycle ~0.85 ms, two log rows ~0.24 ms (the clearance query, against the
 terrain mostly), ten autopilot + plant ticks ~0.14 ms. ``summary["timing_s"]`` holds the
-totals per stage (and ``setup``: world, trim, components). The optional sensor pipeline
-(``fly(..., sensor_pipeline=True)``) casts each frame on a helper thread while the rest runs
-and fuses it one sensor period later: a named latency, so a different (still deterministic)
-flight.
+totals per stage (and ``setup``: world, trim, components). The sensor pipeline (scenario
+``sim.sensor_pipeline``, on by default) casts each frame on a helper thread while the rest
+runs and fuses it one sensor period later: a named one-frame latency (0.1 s), deterministic.
 """
 
 from __future__ import annotations
@@ -196,7 +195,7 @@ def fly(
     snapshots: Sequence[float] = (),
     progress: ProgressFn | None = None,
     sensor_threads: int = 2,
-    sensor_pipeline: bool = False,
+    sensor_pipeline: bool | None = None,
 ) -> FlightResult:
     """Fly one scenario to its end (reached, collided, timeout or diverged).
 
@@ -204,8 +203,12 @@ def fly(
     GIL; the same image with any number). ``sensor_pipeline``: cast each frame on a helper
     thread while the rest of the loop runs, and fuse it one sensor period later (a named
     latency, so a different flight from the default; still the same flight for the same
-    seed, bit for bit). Off by default: the paper's loop senses and guides in one cycle.
+    seed, bit for bit). None: the scenario's ``sim.sensor_pipeline`` (default on: a named
+    one-frame latency, as a real range sensor and its processing have; off, the loop senses
+    and guides in one cycle).
     """
+    if sensor_pipeline is None:
+        sensor_pipeline = scenario.sim.sensor_pipeline
     wall0 = time.perf_counter()
     setup = prepare(scenario, sensor_threads=sensor_threads)
     loop = _FlightLoop(setup, snapshots, progress, wall0, sensor_pipeline)
