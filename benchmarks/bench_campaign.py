@@ -16,6 +16,7 @@ Run: ``.venv/bin/python benchmarks/bench_campaign.py``
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import resource
 import tempfile
@@ -75,37 +76,50 @@ def campaign_wall(fn, flights: int, workers: int) -> float:
 REAL_FLIGHTS = 4  # real fig6 flights per throughput run (about 20-30 s each on one core)
 
 
+def fly_one_thread(task):
+    """The campaign's own flight function with the sensor on one thread, as every pool
+    worker flies: one core per flight, so 1 and 2 workers compare like for like."""
+    from noeflight.campaign.runner import fly_task
+
+    return fly_task(dataclasses.replace(task, threads=1))
+
+
 def real_fig6(flights: int) -> None:
     """Flights per hour for real fig6 flights (the closed loop, sim.loop.fly) on 1 and 2
     workers, the scaling efficiency, and the machinery's share of a real flight."""
-    from noeflight.campaign.runner import fly_task
     from noeflight.scenario import load_scenario
     from noeflight.sim.loop import fly
 
     with tempfile.TemporaryDirectory() as d:
         spec = spec_file(Path(d), flights)
         walls = {}
-        for workers in (1, 2):
+        for label, workers, fn in (
+            ("1 worker, one core", 1, fly_one_thread),
+            ("2 workers, one core each", 2, fly_one_thread),
+            ("1 worker, both cores (the default for workers=1)", 1, None),
+        ):
+            kw = {"flight_fn": fn} if fn is not None else {}
             t0 = time.perf_counter()
-            res = run_campaign(spec, Path(d) / f"out{workers}", workers=workers, progress="off")
-            walls[workers] = time.perf_counter() - t0
+            res = run_campaign(
+                spec, Path(d) / f"out{len(walls)}", workers=workers, progress="off", **kw
+            )
+            walls[label] = time.perf_counter() - t0
             assert not res.failed, res.failed
-    # one flight called directly, as the campaign's worker would (same seed as flight 0)
+            rate = flights / walls[label] * 3600.0
+            print(f"real fig6, {label}: {flights} flights in {walls[label]:.1f} s = {rate:.0f}/h")
+    r1 = flights / walls["1 worker, one core"]
+    r2 = flights / walls["2 workers, one core each"]
+    print(f"real fig6 scaling efficiency on 2 workers: {100 * r2 / (2 * r1):.1f} % (>= 90 %)")
+    # one flight called directly on one core, as a worker flies it (the seed of flight 0)
     sc = load_scenario("fig6")
     t0 = time.perf_counter()
-    fly(sc)
+    fly(sc, sensor_threads=1)
     direct = time.perf_counter() - t0
-    r1 = flights / walls[1] * 3600.0
-    r2 = flights / walls[2] * 3600.0
-    print(f"real fig6, 1 worker : {flights} flights in {walls[1]:.1f} s = {r1:.0f} flights/h")
-    print(f"real fig6, 2 workers: {flights} flights in {walls[2]:.1f} s = {r2:.0f} flights/h")
-    print(f"real fig6 scaling efficiency on 2 workers: {100 * r2 / (2 * r1):.1f} % (>= 90 %)")
-    per = walls[1] / flights
+    per = walls["1 worker, one core"] / flights
     print(
         f"real fig6: {per:.2f} s per flight in the campaign vs {direct:.2f} s direct: "
         f"{100 * (per - direct) / direct:+.2f} % (machinery, plus run-to-run noise)"
     )
-    del fly_task  # imported to fail early if the runner's default flight is missing
 
 
 def main() -> None:

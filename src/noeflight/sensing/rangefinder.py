@@ -232,12 +232,13 @@ class RangeSensor:
         """Start the frame of ``scan(p_W, R_WB)`` on a helper thread and return at once
         (the closed loop's sensor pipeline); ``finish()`` gives the same frame ``scan``
         would have. One frame at a time: the previous one must be finished. A world
-        without ``cast_rays_start`` casts here, at once."""
+        without ``cast_rays_start``, or a sensor limited to one thread (a campaign worker,
+        which has one core to itself), casts here, at once: the same frame, no helper."""
         if self._pending is not None and self._pending._frame is None:
             raise RuntimeError("scan_start: the previous frame is not finished")
         R_WB, o_W, o32 = self._prepare_rays(p_W, R_WB)
         start = getattr(self.world, "cast_rays_start", None)
-        if start is None:
+        if start is None or self.threads <= 1:
             job = _Done(
                 self.world.cast_rays(
                     self._origins, self._dirs_W, max_range_m=self.params.max_range_m
