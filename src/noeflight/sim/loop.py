@@ -41,7 +41,7 @@ from noeflight.sensing.rangefinder import RangeSensor
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.outcome import Outcome
 from noeflight.sim.rates import RateSchedule
-from noeflight.sim.recorder import Recorder
+from noeflight.sim.recorder import STATE_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
@@ -72,27 +72,7 @@ ProgressFn = Callable[[float, float, int], None]
 # The log row of _FlightLoop._log, in this order (recorder.NUMERIC_COLUMNS documents them);
 # the remaining columns are filled at the end, vectorised over the flight.
 _STATE_COLUMNS = (
-    "t_s",
-    "north_m",
-    "east_m",
-    "h_m",
-    "speed_mps",
-    "vn_mps",
-    "ve_mps",
-    "vd_mps",
-    "phi_deg",
-    "theta_deg",
-    "psi_deg",
-    "p_dps",
-    "q_dps",
-    "r_dps",
-    "stick_long",
-    "stick_lat",
-    "stick_coll",
-    "stick_ped",
-    "ac_n_mps2",
-    "ac_e_mps2",
-    "ac_d_mps2",
+    *STATE_COLUMNS,
     "ad_n_mps2",
     "ad_e_mps2",
     "ad_d_mps2",

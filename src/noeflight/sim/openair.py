@@ -22,6 +22,7 @@ from noeflight.control.command import PathCommand
 from noeflight.control.params import AutopilotParams
 from noeflight.control.path_feeder import PathFeeder, PathFeederParams
 from noeflight.frames import quat_to_euler
+from noeflight.sim.recorder import STATE_COLUMNS
 from noeflight.units import KT_TO_MPS, RAD_TO_DEG
 from noeflight.vehicle.model import BASE_DT_S, Helicopter, derivatives_compiled
 from noeflight.vehicle.params import HelicopterParams, generic_helicopter, pack
@@ -43,27 +44,7 @@ DEMO_SPEED_KT = 15.0
 DEMO_DURATION_S = 100.0
 
 COLUMNS = (
-    "t_s",
-    "north_m",
-    "east_m",
-    "h_m",
-    "speed_mps",
-    "vn_mps",
-    "ve_mps",
-    "vd_mps",
-    "phi_deg",
-    "theta_deg",
-    "psi_deg",
-    "p_dps",
-    "q_dps",
-    "r_dps",
-    "stick_long",
-    "stick_lat",
-    "stick_coll",
-    "stick_ped",
-    "ac_n_mps2",  # commanded acceleration a_c after the envelope (Eq. 5)
-    "ac_e_mps2",
-    "ac_d_mps2",
+    *STATE_COLUMNS,
     "ad_n_mps2",  # desired acceleration a_d (Eqs. 3-4)
     "ad_e_mps2",
     "ad_d_mps2",

@@ -5,15 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
-# Numeric columns of log.parquet, SI with the unit in the name (degrees only for display
-# angles). The spec requires t_s, north_m, east_m, h_m, h_agl_m, speed_mps and mode.
-NUMERIC_COLUMNS = (
+# The flown state, the sticks and the commanded acceleration: the first part of every time
+# history (the closed loop's log.parquet and the open-air demonstration's openair.parquet).
+STATE_COLUMNS = (
     "t_s",
     "north_m",
     "east_m",
     "h_m",  # altitude of the centre of gravity, up
-    "h_agl_m",  # centre of gravity above the true ground
-    "skid_agl_m",  # lowest point of the body (skids) above the true ground
     "speed_mps",  # ground speed, 3D
     "vn_mps",
     "ve_mps",
@@ -31,6 +29,15 @@ NUMERIC_COLUMNS = (
     "ac_n_mps2",  # commanded acceleration a_c (Eq. 5, after the envelope), W
     "ac_e_mps2",
     "ac_d_mps2",
+)
+
+# Numeric columns of log.parquet, SI with the unit in the name (degrees only for display
+# angles). The spec requires t_s, north_m, east_m, h_m, h_agl_m, speed_mps and mode.
+NUMERIC_COLUMNS = (
+    *STATE_COLUMNS[:4],
+    "h_agl_m",  # centre of gravity above the true ground
+    "skid_agl_m",  # lowest point of the body (skids) above the true ground
+    *STATE_COLUMNS[4:],
     "ad_n_mps2",  # desired acceleration a_d (Eqs. 3-4), before the envelope
     "ad_e_mps2",
     "ad_d_mps2",
