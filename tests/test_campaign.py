@@ -360,6 +360,7 @@ def test_case_stats_count_outcomes_and_contour():
             "min_clearance_m": clear,
             "mean_agl_m": 3.0,
             "max_agl_m": None if clear is None else clear + 10,
+            "max_cross_track_m": None if clear is None else 10.0 * clear,
         }
 
     rows = [
@@ -374,6 +375,9 @@ def test_case_stats_count_outcomes_and_contour():
     assert g.min_clearance_min_m == -1.0
     assert g.min_clearance_mean_m == pytest.approx(5.0 / 3.0)
     assert g.max_agl_m == 14.0
+    # deviation: each flight's largest cross-track, 20, 40 and -10 (a made-up value)
+    assert g.cross_track_mean_m == pytest.approx(50.0 / 3.0)
+    assert g.cross_track_max_m == 40.0
 
 
 def test_the_real_loader_validates_every_case_before_anything_flies(tmp_path):

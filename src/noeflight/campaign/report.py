@@ -19,6 +19,7 @@ HEADERS = (
     "climbed over",
     "min clearance (min / mean) m",
     "AGL mean / max m",
+    "cross-track mean / max m",
 )
 
 
@@ -48,6 +49,7 @@ def row_cells(g: GroupStats) -> list[str]:
         fmt_rate(g.contour),
         f"{_m(g.min_clearance_min_m)} / {_m(g.min_clearance_mean_m)}",
         f"{_m(g.mean_agl_m)} / {_m(g.max_agl_m)}",
+        f"{_m(g.cross_track_mean_m)} / {_m(g.cross_track_max_m)}",
     ]
 
 

@@ -64,6 +64,10 @@ class GroupStats:
     min_clearance_mean_m: float  # the mean over flights of each flight's smallest clearance
     mean_agl_m: float  # the mean over flights of each flight's mean height above ground
     max_agl_m: float  # the largest height above ground of any flight
+    # Deviation from the nominal route: the mean over flights of each flight's largest
+    # cross-track distance, and the largest of any flight.
+    cross_track_mean_m: float = math.nan
+    cross_track_max_m: float = math.nan
 
 
 def _col(rows: list[dict], name: str) -> np.ndarray:
@@ -94,6 +98,8 @@ def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
         min_clearance_mean_m=_nanstat(np.mean, clear),
         mean_agl_m=_nanstat(np.mean, _col(ok, "mean_agl_m")),
         max_agl_m=_nanstat(np.max, _col(ok, "max_agl_m")),
+        cross_track_mean_m=_nanstat(np.mean, _col(ok, "max_cross_track_m")),
+        cross_track_max_m=_nanstat(np.max, _col(ok, "max_cross_track_m")),
     )
 
 
