@@ -15,32 +15,10 @@ import pytest
 from noeflight.scenario.load import load_scenario
 from noeflight.sim.loop import fly
 from noeflight.sim.result import FlightResult
+from spec_contract import EVENT_KINDS, LOG_COLUMNS, OUTCOMES, SUMMARY_KEYS
 
 DATA = Path(__file__).parent / "data" / "scenarios"
 
-# cli.md, "What noe fly writes": summary.json keys and log.parquet columns.
-SUMMARY_KEYS = (
-    "scenario",
-    "outcome",
-    "collided",
-    "flight_time_s",
-    "distance_m",
-    "min_clearance_m",
-    "mean_agl_m",
-    "max_agl_m",
-    "max_cross_track_m",
-    "max_bank_deg",
-    "max_pitch_deg",
-    "max_accel_mps2",
-    "events",
-    "counts",
-    "wall_time_s",
-    "realtime_factor",
-    "version",
-)
-LOG_COLUMNS = ("t_s", "north_m", "east_m", "h_m", "h_agl_m", "speed_mps", "mode")
-EVENT_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour", "database_shift")
-OUTCOMES = ("reached", "collided", "timeout", "diverged")
 # Wall-clock quantities differ between two runs of the same flight.
 WALL_KEYS = ("wall_time_s", "realtime_factor", "timing_s")
 

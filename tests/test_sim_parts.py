@@ -13,26 +13,9 @@ from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.rates import RateError, RateSchedule
 from noeflight.sim.recorder import NUMERIC_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
+from spec_contract import SUMMARY_KEYS
 
-SPEC_SUMMARY_KEYS = {
-    "scenario",
-    "outcome",
-    "collided",
-    "flight_time_s",
-    "distance_m",
-    "min_clearance_m",
-    "mean_agl_m",
-    "max_agl_m",
-    "max_cross_track_m",
-    "max_bank_deg",
-    "max_pitch_deg",
-    "max_accel_mps2",
-    "events",
-    "counts",
-    "wall_time_s",
-    "realtime_factor",
-    "version",
-}
+SPEC_SUMMARY_KEYS = set(SUMMARY_KEYS)
 
 
 def test_rates_divide_the_base_rate():
