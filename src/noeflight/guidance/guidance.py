@@ -104,6 +104,21 @@ class _GuidanceBase:
         self._progress_m = max(self._progress_m, ref.progress_m)
         return ref
 
+    def _situation(self, p_W, v_W, psi_rad: float):
+        """What every law starts its cycle from: the horizontal position, the centre of
+        gravity's altitude (up), the ground track and horizontal speed, and the reference
+        point (module 1 of Fig. 2)."""
+        p_ne = (float(p_W[0]), float(p_W[1]))
+        chi, speed_h = self._ground_track(v_W, psi_rad)
+        return p_ne, -float(p_W[2]), chi, speed_h, self._reference(p_ne)
+
+    @staticmethod
+    def _range_and_bearing(p_ne, point_ne) -> tuple[float, float | None]:
+        """Distance to a point and its bearing from north (None when it is right here)."""
+        d = np.asarray(point_ne) - np.asarray(p_ne)
+        dist = float(np.hypot(*d))
+        return dist, (math.atan2(d[1], d[0]) if dist > 0.0 else None)
+
     def _ground_track(self, v_W, psi_rad: float) -> tuple[float, float]:
         vn, ve = float(v_W[0]), float(v_W[1])
         speed_h = math.hypot(vn, ve)
@@ -166,11 +181,8 @@ class Guidance(_GuidanceBase):
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         P = self.params
-        p_ne = (float(p_W[0]), float(p_W[1]))
-        h_cg = -float(p_W[2])
-        chi, speed_h = self._ground_track(v_W, psi_rad)
-        # 1. Reference point prediction
-        ref = self._reference(p_ne)
+        # 1. Reference point prediction (in the situation every law starts from)
+        p_ne, h_cg, chi, speed_h, ref = self._situation(p_W, v_W, psi_rad)
         # 2. 2D range map
         rmap = compute_range_map(database, p_ne, psi_rad, P)
         # 3. 2D path selection (Fig. 3)
@@ -223,13 +235,9 @@ class ContourOnlyGuidance(_GuidanceBase):
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         P = self.params
-        p_ne = (float(p_W[0]), float(p_W[1]))
-        h_cg = -float(p_W[2])
-        chi, speed_h = self._ground_track(v_W, psi_rad)
-        ref = self._reference(p_ne)
-        d = np.asarray(ref.point_ne) - np.asarray(p_ne)
-        dist = float(np.hypot(*d))
-        bearing = math.atan2(d[1], d[0]) if dist > 0.0 else psi_rad
+        p_ne, h_cg, chi, speed_h, ref = self._situation(p_W, v_W, psi_rad)
+        dist, bearing = self._range_and_bearing(p_ne, ref.point_ne)
+        bearing = psi_rad if bearing is None else bearing
         rmap = compute_range_map(database, p_ne, psi_rad, P)
         clear = corridor_is_clear(rmap, bearing, dist, self.half_width_m + P.safety_margin_m)
         mode = "direct" if clear else "contour"

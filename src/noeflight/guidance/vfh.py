@@ -337,13 +337,9 @@ class VfhGuidance(_GuidanceBase):
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         P = self.params
-        p_ne = (float(p_W[0]), float(p_W[1]))
-        h_cg = -float(p_W[2])
-        chi, speed_h = self._ground_track(v_W, psi_rad)
-        ref = self._reference(p_ne)
-        d = np.asarray(ref.point_ne) - np.asarray(p_ne)
-        dist = float(np.hypot(*d))
-        target = math.atan2(d[1], d[0]) if dist > 0.0 else chi
+        p_ne, h_cg, chi, speed_h, ref = self._situation(p_W, v_W, psi_rad)
+        dist, target = self._range_and_bearing(p_ne, ref.point_ne)
+        target = chi if target is None else target
         dec = self._avoider.update(database, p_ne, chi, speed_h, target)
         self.last_decision = dec
         rmap = compute_range_map(database, p_ne, psi_rad, P)
