@@ -479,8 +479,7 @@ def _diverged(x: np.ndarray, att_limit: float) -> str:
 
 
 def _shift_detail(sh) -> str:
-    d = sh.detail() if callable(getattr(sh, "detail", None)) else {}
-    return ", ".join(f"{k}={v}" for k, v in d.items()) if d else str(sh)
+    return ", ".join(f"{k}={v}" for k, v in sh.detail().items())
 
 
 def _collision_message(t: float, p_W) -> str:
