@@ -154,6 +154,18 @@ class HelicopterParams:
     # Fuselage cross-section for clearance: the skid track is +-42 in (JSBSim contacts) and
     # the fuselage is ~1 m wide; 1.2 m encloses both about the CG line.
     fuselage_radius_m: float = 1.2
+    # JSBSim ah1s.xml: tail-rotor hub at (496.67, 16, 119) in, CG (172, 0, 75) in (x aft, z
+    # up): 324.67 in aft, 16 in right, 44 in above -> B (forward, right, down).
+    tail_rotor_center_B: tuple[float, float, float] = (
+        -324.67 * IN_TO_M,
+        16.0 * IN_TO_M,
+        -44.0 * IN_TO_M,
+    )
+    tail_rotor_radius_m: float = 4.25 * FT_TO_M  # ah1s_tail_rotor.xml: diameter 8.5 ft
+    # JSBSim ah1s.xml skid contacts: x 115.9 / 235 in, y +-42 in (CG x 172 in).
+    skid_front_of_cg_m: float = (172.0 - 115.9) * IN_TO_M
+    skid_rear_of_cg_m: float = (235.0 - 172.0) * IN_TO_M
+    skid_half_track_m: float = 42.0 * IN_TO_M
 
     # ---------------- derived quantities ----------------
     @property

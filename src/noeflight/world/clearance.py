@@ -395,7 +395,8 @@ def build_cull_grid(prims: np.ndarray, extent, cell_m: float):
 
 
 def body_cores(p_W, R_WB, body) -> tuple[np.ndarray, np.ndarray]:
-    """The body's two cores in W and their swept radii."""
+    """The body's cores in W and their swept radii: the rotor disc, the fuselage segment, and
+    (when the body has them) the tail-rotor disc and the skid tubes."""
     p = np.asarray(p_W, dtype=float)
     R = np.asarray(R_WB, dtype=float)
     hub = p + R @ np.asarray(body.rotor_center_B, dtype=float)
@@ -410,5 +411,24 @@ def body_cores(p_W, R_WB, body) -> tuple[np.ndarray, np.ndarray]:
     cores[1, 0] = CORE_SEGMENT
     cores[1, 1:4] = a
     cores[1, 4:7] = b
-    radii = np.array([body.rotor_half_thickness_m, body.fuselage_radius_m])
-    return cores, radii
+    radii = [body.rotor_half_thickness_m, body.fuselage_radius_m]
+    extra = []
+    tr = getattr(body, "tail_rotor_radius_m", 0.0)
+    if tr > 0.0:
+        core = np.zeros(CORE_WIDTH)
+        core[0] = CORE_DISC
+        core[1:4] = p + R @ np.asarray(body.tail_rotor_center_B, dtype=float)
+        core[4:7] = R @ np.array([0.0, 1.0, 0.0])  # the disc's normal: y_B
+        core[7] = tr
+        extra.append(core)
+        radii.append(body.tail_rotor_half_thickness_m)
+    for a_B, b_B in getattr(body, "skid_tubes_B", ()):
+        core = np.zeros(CORE_WIDTH)
+        core[0] = CORE_SEGMENT
+        core[1:4] = p + R @ np.asarray(a_B, dtype=float)
+        core[4:7] = p + R @ np.asarray(b_B, dtype=float)
+        extra.append(core)
+        radii.append(body.skid_tube_radius_m)
+    if extra:
+        cores = np.vstack([cores, np.asarray(extra)])
+    return cores, np.asarray(radii, dtype=float)
