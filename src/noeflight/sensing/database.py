@@ -11,6 +11,13 @@ Format (Sec. III.C)
   would carry no information (float32 resolves 0.06 mm at 1000 m) while doubling the memory
   traffic of the fusion and of the guidance's scans.
 - ``seen[i, j]``: True once a sensor return has landed in the cell.
+- ``prior[i, j]``: the prior's value at the cell centre when the cell entered the window (the
+  coarse map's bare terrain; the guidance tells terrain from obstacles by the rise above it).
+- ``ceiling[i, j]`` (issue 9, "unknown is not free"): for a cell without a return, the lowest
+  height at which a sensor ray has passed over it (free-space carving: nothing in the cell rises
+  above a ray that crossed it without a return; the database's 2 m cell is the resolution) or
+  at which the helicopter's own body passed over it (``occupy``); ``inf`` when neither has
+  happened: the cell has never been looked at. ``known = seen | (ceiling < inf)``.
 
 Scrolling (Sec. III.C: "the helicopter will always be in the center subgrid")
 ----------------------------------------------------------------------------
@@ -32,6 +39,13 @@ says is "subsequently modified by sensor data"; with the literal rule a prior th
 overestimates a valley would never be corrected. ``DatabaseParams.sensor_replaces_prior =
 False`` gives the literal rule. Either way a seen cell never goes down: a noise spike or a
 bird stays until the cell scrolls out (the format's limit, docs/sensing.md).
+
+Carving (``carve``): after each frame's returns are fused, each return's ray is followed back
+towards the sensor for ``DatabaseParams.carve_back_m`` (one sample per cell length) and every
+unseen cell it crosses gets ``ceiling = min(ceiling, ray height there)``. A cell looked over
+but never hit (the ground between two image rows far ahead, the ground too near below the
+field of view's lower edge, a hollow behind a crest) is then known to hold nothing above that
+height. Rays without a return are not carved (they end nowhere in the database).
 
 The scatter is a numba loop: DESIGN.md measured 83 us for 16k points against 313-782 us for
 ``np.maximum.at``; ``benchmarks/bench_sensor.py`` measures ours.
@@ -110,6 +124,63 @@ def _fuse_points(points, n0, e0, inv_cell, heights, seen, stamp, tag, replace_pr
     return changed
 
 
+@njit(cache=True)
+def _carve_rays(points, ox, oy, oz, n0, e0, cell, back_m, stride, seen, ceiling):
+    """Free-space carving (module docstring): lower ``ceiling`` of the unseen cells that the
+    rays from the sensor origin (ox, oy, oz: W, down) to ``points`` cross, over the last
+    ``back_m`` metres (horizontal) before each return. Returns the cells newly made known."""
+    ni, nj = seen.shape
+    inv = 1.0 / cell
+    made = 0
+    for k in range(0, points.shape[0], stride):
+        pn = points[k, 0]
+        pe = points[k, 1]
+        pd = points[k, 2]
+        dn = ox - pn
+        de = oy - pe
+        horiz = math.sqrt(dn * dn + de * de)
+        if not horiz > 0.5 * cell:
+            continue  # a near-vertical ray: its own cell holds the return
+        un = dn / horiz
+        ue = de / horiz
+        slope = (oz - pd) / horiz  # change of "down" per metre towards the sensor
+        reach = back_m if back_m < horiz else horiz
+        s = 0.5 * cell  # the return's own cell holds the return: start half a cell back
+        while s <= reach:
+            fi = (pn + s * un - n0) * inv
+            fj = (pe + s * ue - e0) * inv
+            if fi >= 0.0 and fj >= 0.0:
+                i = int(fi)
+                j = int(fj)
+                if i < ni and j < nj and not seen[i, j]:
+                    h = np.float32(-(pd + s * slope))
+                    c = ceiling[i, j]
+                    if h < c:
+                        if c == np.inf:
+                            made += 1
+                        ceiling[i, j] = h
+            s += cell
+    return made
+
+
+@njit(cache=True)
+def _occupy_disc(n0, e0, cell, pn, pe, radius, h_low, ceiling):
+    """Cells whose centre lies within ``radius`` of (pn, pe): ceiling = min(ceiling, h_low)."""
+    ni, nj = ceiling.shape
+    i_lo = max(0, int(math.floor((pn - radius - n0) / cell)))
+    i_hi = min(ni - 1, int(math.floor((pn + radius - n0) / cell)))
+    j_lo = max(0, int(math.floor((pe - radius - e0) / cell)))
+    j_hi = min(nj - 1, int(math.floor((pe + radius - e0) / cell)))
+    r2 = radius * radius
+    h = np.float32(h_low)
+    for i in range(i_lo, i_hi + 1):
+        dn = n0 + (i + 0.5) * cell - pn
+        for j in range(j_lo, j_hi + 1):
+            de = e0 + (j + 0.5) * cell - pe
+            if dn * dn + de * de <= r2 and h < ceiling[i, j]:
+                ceiling[i, j] = h
+
+
 class InertialDatabase:
     """The scrolling 2.5D database of Sec. III.C (see the module docstring for the format).
 
@@ -138,6 +209,8 @@ class InertialDatabase:
         self.size_m = p.subgrids * p.subgrid_m
         self._heights = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
         self._seen = np.zeros((self.n_cells, self.n_cells), dtype=np.bool_)
+        self._prior_h = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
+        self._ceiling = np.full((self.n_cells, self.n_cells), np.inf, dtype=np.float32)
         self._stamp = np.zeros((self.n_cells, self.n_cells), dtype=np.int64)
         self._tag = 0
         self._sub_ne = (0, 0)  # lattice index of the south-west subgrid
@@ -153,6 +226,22 @@ class InertialDatabase:
     def seen(self) -> np.ndarray:
         """(350, 350) bool: a sensor return has landed in the cell."""
         return self._seen
+
+    @property
+    def prior(self) -> np.ndarray:
+        """(350, 350) float32: the prior at each cell centre (what an unseen cell was filled
+        with)."""
+        return self._prior_h
+
+    @property
+    def ceiling(self) -> np.ndarray:
+        """(350, 350) float32: for unseen cells, the lowest height a ray (or the body) has
+        passed over them at; ``inf`` where nothing has (module docstring)."""
+        return self._ceiling
+
+    def known(self) -> np.ndarray:
+        """(350, 350) bool: the cell has a return or has been looked over (a new array)."""
+        return self._seen | np.isfinite(self._ceiling)
 
     @property
     def origin_ne(self) -> tuple[float, float]:
@@ -245,6 +334,47 @@ class InertialDatabase:
             )
         )
 
+    def carve(self, origin_W, points_W: np.ndarray) -> int:
+        """Free-space carving of one frame (module docstring, "Carving"): ``origin_W`` the
+        sensor origin (W), ``points_W`` its returns (call after ``fuse`` of the same points).
+        Returns the cells newly made known."""
+        pts = np.ascontiguousarray(points_W, dtype=np.float64)
+        if pts.shape[0] == 0 or self.params.carve_back_m <= 0.0:
+            return 0
+        n0, e0 = self.origin_ne
+        o = np.asarray(origin_W, dtype=float)
+        return int(
+            _carve_rays(
+                pts,
+                float(o[0]),
+                float(o[1]),
+                float(o[2]),
+                float(n0),
+                float(e0),
+                self.cell_m,
+                float(self.params.carve_back_m),
+                int(self.params.carve_stride),
+                self._seen,
+                self._ceiling,
+            )
+        )
+
+    def occupy(self, p_ne, radius_m: float, h_low_m: float) -> None:
+        """The body has been here: the cells whose centre lies within ``radius_m`` of
+        ``p_ne`` hold nothing above ``h_low_m`` (the body's lowest point, up), or the flight
+        would have ended in a collision. Lowers their ceiling to it."""
+        n0, e0 = self.origin_ne
+        _occupy_disc(
+            float(n0),
+            float(e0),
+            self.cell_m,
+            float(p_ne[0]),
+            float(p_ne[1]),
+            float(radius_m),
+            float(h_low_m),
+            self._ceiling,
+        )
+
     # --------------------------------------------------------------------------- helpers
     def _window_for(self, p_ne) -> tuple[int, int]:
         """Lattice index of the south-west subgrid of the window centred on ``p_ne``'s subgrid."""
@@ -261,7 +391,9 @@ class InertialDatabase:
         nn, ee = np.meshgrid(n_c[i0:i1], e_c[j0:j1], indexing="ij")
         h = np.asarray(self._prior(nn, ee), dtype=float).reshape(nn.shape)
         self._heights[i0:i1, j0:j1] = h.astype(np.float32)
+        self._prior_h[i0:i1, j0:j1] = self._heights[i0:i1, j0:j1]
         self._seen[i0:i1, j0:j1] = False
+        self._ceiling[i0:i1, j0:j1] = np.inf
 
     def _shift(self, dn: int, de: int) -> None:
         """Move the window by (dn, de) subgrids: keep the overlap bit-exactly, fill the rest."""
@@ -280,8 +412,12 @@ class InertialDatabase:
         # Copy the overlap first (overlapping source and destination in the same array).
         keep_h = self._heights[src_i, src_j].copy()
         keep_s = self._seen[src_i, src_j].copy()
+        keep_p = self._prior_h[src_i, src_j].copy()
+        keep_c = self._ceiling[src_i, src_j].copy()
         self._heights[dst_i, dst_j] = keep_h
         self._seen[dst_i, dst_j] = keep_s
+        self._prior_h[dst_i, dst_j] = keep_p
+        self._ceiling[dst_i, dst_j] = keep_c
         # New strips: full-width rows, then the remaining columns of the kept rows.
         if ci > 0:
             self._fill_prior(N - ci, N, 0, N)
