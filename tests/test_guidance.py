@@ -28,7 +28,7 @@ H0 = CLEAR + BODY.skid_below_cg_m  # nominal cg altitude over flat ground at 0
 
 
 def db_of(*boxes):
-    """Flat ground at 0 with boxes (n0, n1, e0, e1, top)."""
+    """Flat ground at 0 (the prior) with boxes (n0, n1, e0, e1, top), every cell seen."""
 
     def h(n, e):
         n, e = np.asarray(n, dtype=float), np.asarray(e, dtype=float)
@@ -37,7 +37,12 @@ def db_of(*boxes):
             out = np.where((n >= n0) & (n < n1) & (e >= e0) & (e < e1), top, out)
         return out
 
-    return InertialDatabase(h, (0.0, 0.0))
+    db = InertialDatabase(lambda n, e: np.zeros(np.broadcast(n, e).shape), (0.0, 0.0))
+    n_c, e_c = db.cell_centers()
+    nn, ee = np.meshgrid(n_c, e_c, indexing="ij")
+    db.heights[:] = h(nn, ee).astype(np.float32)
+    db.seen[:] = True
+    return db
 
 
 def state(n=0.0, e=0.0, h=H0, vn=V, ve=0.0):

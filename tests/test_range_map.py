@@ -14,9 +14,17 @@ P = GuidanceParams()
 HALF_DIAG = math.sqrt(2.0)  # of a 2 m cell: the map may be this much nearer than the truth
 
 
-def db_of(height):
-    """The real database, every cell at the prior ``height(n, e)`` (cell centres at odd m)."""
-    return InertialDatabase(lambda n, e: height(np.asarray(n), np.asarray(e)), (0.0, 0.0))
+def db_of(height, prior=None):
+    """The real database with every cell seen at ``height(n, e)`` (cell centres at odd m), on
+    the prior ``prior(n, e)`` (default: flat ground at 0, so that everything standing on it
+    was sensed)."""
+    prior = prior if prior is not None else (lambda n, e: np.zeros(np.broadcast(n, e).shape))
+    db = InertialDatabase(lambda n, e: prior(np.asarray(n), np.asarray(e)), (0.0, 0.0))
+    n_c, e_c = db.cell_centers()
+    nn, ee = np.meshgrid(n_c, e_c, indexing="ij")
+    db.heights[:] = np.asarray(height(nn, ee), dtype=float).astype(np.float32)
+    db.seen[:] = True
+    return db
 
 
 def box(n0, n1, e0, e1, top):
@@ -51,8 +59,46 @@ def test_box_to_the_east_with_heading_north():
 
 def test_slope_below_threshold_is_not_an_obstacle():
     # 0.2 rise per metre: 2 m over the 10 m window, below the 3 m rise (the "hills" slopes).
-    rmap = compute_range_map(db_of(lambda n, e: 0.2 * n + 0.1 * e), (0.0, 0.0), 0.0, P)
+    slope = lambda n, e: 0.2 * n + 0.1 * e  # noqa: E731
+    rmap = compute_range_map(db_of(slope), (0.0, 0.0), 0.0, P)
     assert np.all(rmap.range_m == P.range_map_max_m)
+
+
+def test_steep_terrain_on_the_prior_is_not_an_obstacle():
+    # Issue 9, "terrain is not an obstacle": a 0.66 slope rises 6.6 m over the 10 m window (an
+    # obstacle by the window test alone), but it lies on the prior terrain; a 10 m box on it
+    # stands above the prior and is found.
+    slope = lambda n, e: 0.66 * n  # noqa: E731
+    rmap = compute_range_map(db_of(slope, prior=slope), (0.0, 0.0), 0.0, P)
+    assert np.all(rmap.range_m == P.range_map_max_m)
+    literal = compute_range_map(
+        db_of(slope, prior=slope), (0.0, 0.0), 0.0, replace(P, obstacle_above_prior=False)
+    )
+    assert literal.range_m[literal.bin_of(0.0)] < 20.0  # the window test alone blocks it
+    tree = lambda n, e: slope(n, e) + box(50, 54, -2, 2, 10.0)(n, e)  # noqa: E731
+    rmap = compute_range_map(db_of(tree, prior=slope), (0.0, 0.0), 0.0, P)
+    assert 50.0 - HALF_DIAG - 0.6 <= rmap.range_m[rmap.bin_of(0.0)] <= 50.0
+
+
+def test_cells_never_looked_at_block_from_the_blind_radius_on():
+    # Issue 9, "unknown is not free": a database that has seen only a 60 deg cone ahead (and
+    # the body's own footprint) is blocked elsewhere at the first unseen cell, from
+    # unknown_blind_m on; nearer, the safety layer answers for the body.
+    db = db_of(lambda n, e: np.zeros(np.broadcast(n, e).shape))
+    n_c, e_c = db.cell_centers()
+    nn, ee = np.meshgrid(n_c, e_c, indexing="ij")
+    cone = (nn > 0.0) & (np.abs(np.degrees(np.arctan2(ee, nn))) <= 30.0)
+    db.seen[:] = cone
+    rmap = compute_range_map(db, (0.0, 0.0), 0.0, P)
+    assert rmap.range_m[rmap.bin_of(0.0)] == P.range_map_max_m  # inside the cone: free
+    side = rmap.range_m[rmap.bin_of(math.radians(90.0))]
+    assert P.unknown_blind_m - HALF_DIAG <= side <= P.unknown_blind_m + 1.0
+    assert np.all(rmap.obstacle_m == P.range_map_max_m)  # no obstacle: only unknown
+    # a cell looked over by a ray (a finite ceiling) is known
+    db.ceiling[:] = np.where(cone, np.inf, 0.5).astype(np.float32)
+    assert np.all(compute_range_map(db, (0.0, 0.0), 0.0, P).range_m == P.range_map_max_m)
+    off = replace(P, unknown_is_blocked=False)
+    assert compute_range_map(db_of(lambda n, e: 0 * n), (0.0, 0.0), 0.0, off).unknown_m is None
 
 
 def test_box_on_a_slope_is_found_relative_to_the_slope():

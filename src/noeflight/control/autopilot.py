@@ -154,6 +154,12 @@ class Autopilot:
             raise ValueError("gamma_d must be in (-90 deg, 90 deg) (Eq. 2)")
         p_W = x[SL_P]
         v_W = x[SL_V]
+        # phi_max of Eqs. (7)-(8), tightened by the command's NOE attitude limit near the
+        # ground (PathCommand.tilt_max_rad, the safety layer's): the envelope then asks only
+        # for what the limited attitude can produce.
+        phi_max = self._phi_max
+        if cmd.tilt_max_rad is not None and cmd.tilt_max_rad < phi_max:
+            phi_max = float(cmd.tilt_max_rad)
         o = slow_loop_core(
             float(cmd.end_ne[0]),
             float(cmd.end_ne[1]),
@@ -172,7 +178,7 @@ class Autopilot:
             self._g,
             p.a_min_mps2,
             p.a_max_mps2,
-            self._phi_max,
+            phi_max,
         )
         self.v_Hd_W = np.array([o[0], o[1]])
         self.v_zd_mps = o[2]
@@ -209,8 +215,8 @@ class Autopilot:
         # inverse's bank or pitch a few degrees beyond it (fig6: bank 32-33 deg at a 30 deg
         # tilt). Clipped, the flown specific force falls short of a_c by those few percent
         # of the horizontal force; the attitude stays within phi_max.
-        phi_c = min(max(fi[0], -self._phi_max), self._phi_max)
-        theta_c = min(max(fi[1], -self._phi_max), self._phi_max)
+        phi_c = min(max(fi[0], -phi_max), phi_max)
+        theta_c = min(max(fi[1], -phi_max), phi_max)
         att = np.array([phi_c, theta_c, fi[2]])
         if self._has_cmd:
             # Feed-forward of the heading rate only (the steady turn rate, which the fast

@@ -15,6 +15,9 @@ class PathCommand:
     ``gamma_rad``: gamma_d of Eq. (2), the desired flight-path angle (positive climbing).
     ``r_zd_m``: r_zd of Eq. (4), the desired vertical position (down, i.e. -altitude).
     ``heading_rad``: a commanded heading for hover-and-turn, or None to follow the ground track.
+    ``tilt_max_rad``: a tighter limit on the angle of a_c from the vertical and on the bank and
+    pitch commands than the autopilot's phi_max (the safety layer's NOE attitude limit near the
+    ground, issue 9), or None.
     """
 
     end_ne: tuple[float, float]
@@ -22,3 +25,4 @@ class PathCommand:
     gamma_rad: float
     r_zd_m: float
     heading_rad: float | None = None
+    tilt_max_rad: float | None = None

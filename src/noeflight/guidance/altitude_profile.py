@@ -135,15 +135,22 @@ def altitude_command(
     gamma_window_s: float,
     h_low_prev_cmd_m: float | None = None,
     dt_s: float = 0.0,
+    near_clear_m: float = 0.0,
 ) -> AltitudeCommand:
     """The commanded altitude and flight-path angle at the helicopter (s = 0), Fig. 4.
 
     ``s_m``/``h_terrain_m`` from ``terrain_along_path`` (they may reach beyond the look-ahead;
     only ``s <= speed x lookahead_s`` is used). ``h_low_prev_cmd_m``: last cycle's command of
     the lowest point, ``dt_s`` the time since (for the descent-rate limit); None at the start.
+    ``near_clear_m`` (issue 9): the command also clears everything within this distance ahead,
+    whatever the speed. At a hover (v = 0) Fig. 4b's slope is vertical and the profile would
+    not climb for what stands ahead, while the safety layer lets the body move only towards
+    what it is already above: in front of a wood it would wait for ever. Clearing the next
+    body radius plus stopping margin first, it climbs in place, then moves on.
     """
     s = np.asarray(s_m, dtype=float)
     h_req = np.asarray(h_terrain_m, dtype=float) + clearance_m
+    near = float(np.max(h_req[s <= near_clear_m])) if near_clear_m > 0.0 else -np.inf
     v = max(float(speed_mps), 0.0)
     use = s <= v * lookahead_s
     use[0] = True
@@ -154,7 +161,7 @@ def altitude_command(
     else:
         c = h_req[:1]
         s = s[:1]
-    h_cmd = float(c[0])
+    h_cmd = max(float(c[0]), near)
     if h_low_prev_cmd_m is not None:
         h_cmd = max(h_cmd, h_low_prev_cmd_m - max_descent_rate_mps * dt_s)
     gamma = 0.0

@@ -38,7 +38,7 @@ from noeflight.guidance.path_selection import (
 )
 from noeflight.guidance.range_map import RangeMap, compute_range_map
 from noeflight.guidance.reference_point import PreparedRoute, ReferencePoint, reference_point
-from noeflight.guidance.safe_speed import climb_limited_speed, safe_speed
+from noeflight.guidance.safe_speed import climb_limited_speed, descent_limited_speed, safe_speed
 from noeflight.vehicle.geometry import BodyShape
 
 EVENT_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour", "pilot_alert")
@@ -56,6 +56,23 @@ class GuidanceOutput:
     range_map: RangeMap | None = None  # for logs and plots
     selection: Selection | None = None
     reference: ReferencePoint | None = None
+
+
+class _PriorView:
+    """The database's prior as a height grid (for footprint_heights)."""
+
+    def __init__(self, database) -> None:
+        self.heights = database.prior
+        self.origin_ne = database.origin_ne
+        self.cell_m = database.cell_m
+
+
+def _prior_along(database, p_ne, bearing: float, s: np.ndarray, radius: float) -> np.ndarray:
+    """The prior terrain under the footprint along the path (as ``terrain_along_path``); the
+    database's heights where it has no prior (a synthetic database)."""
+    if getattr(database, "prior", None) is None:
+        return terrain_along_path(database, p_ne, bearing, float(s[-1]), radius)[1]
+    return terrain_along_path(_PriorView(database), p_ne, bearing, float(s[-1]), radius)[1]
 
 
 class _GuidanceBase:
@@ -143,7 +160,19 @@ class _GuidanceBase:
             P.climb_response_s,
             P.climb_tolerance_m,
         )
-        v_d = min(speed_limit, v_climb)
+        # the descent limit follows the bare terrain (the prior under the footprint), not the
+        # obstacles the footprint brushes: passing a tree is not a descent
+        v_descent = descent_limited_speed(
+            s,
+            _prior_along(database, p_ne, bearing, s, self.half_width_m) + self.clearance_m,
+            h_cg - skid,
+            self.speed_mps,
+            P.max_descent_rate_mps,
+            P.climb_response_s,
+            P.descent_tolerance_m,
+        )
+        # (a floor: the descent limit never stops the helicopter, being high is safe)
+        v_d = min(speed_limit, v_climb, max(v_descent, P.descent_min_speed_mps))
         alt = altitude_command(
             s,
             h_ter,
@@ -156,6 +185,11 @@ class _GuidanceBase:
             P.gamma_window_s,
             self._h_low_prev,
             self.dt_s,
+            near_clear_m=(
+                (self.half_width_m + P.stop_margin_m)
+                if P.clear_ahead_first and max(v_d, speed_h) < P.clear_ahead_speed_mps
+                else 0.0
+            ),
         )
         self._h_low_prev = alt.h_low_cmd_m
         return v_d, alt

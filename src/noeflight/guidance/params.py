@@ -49,6 +49,17 @@ class GuidanceParams:
     # gives at 15 kt: ground the altitude profile cannot climb at nominal speed is an obstacle,
     # smooth hills (the "hills" terrain: slopes ~0.2) are not.
     obstacle_rise_window_m: float = 10.0
+    # Issue 9, "terrain is not an obstacle": a cell is an obstacle only when it also stands more
+    # than obstacle_rise_m above the prior terrain (range_map.py). False: the window test alone.
+    obstacle_above_prior: bool = True
+    # Issue 9, "unknown is not free": cells never looked at are blocked in the range map from
+    # unknown_blind_m on (range_map.py). 22 m: the sensor 4.5 m ahead of the centre of gravity
+    # with a 30 deg half field of view spans the corridor half-width (6.7 + 3 m) from
+    # 4.5 + 9.7 / tan(30 deg) = 21.3 m on (the corridor's edge there is 23.4 m from the centre
+    # of gravity; 26 m adds the cell's half-diagonal and a little); nearer, the safety layer
+    # keeps the body in seen space.
+    unknown_is_blocked: bool = True
+    unknown_blind_m: float = 26.0
     # ---- 2D path selection (Fig. 3) ----
     safety_margin_m: float = 3.0  # added to the helicopter's half-width for a "clear path"
     # Search envelope about the reference-point bearing (retuned from 75 deg): a path within a
@@ -92,6 +103,29 @@ class GuidanceParams:
     stop_decel_mps2: float = 1.5
     stop_reaction_s: float = 1.0  # guidance cycle + the attitude response to begin braking
     stop_margin_m: float = 5.0  # along-track room kept free at the stop
+    # ---- Safety layer (issue 9; guidance/safety.py), applied to every law ----
+    safety_layer: bool = True
+    # The commanded direction must lie within the sensor's half field of view less this, or the
+    # nose is turned to it first (30 - 10 = 20 deg for the 60 deg sensor).
+    nose_margin_deg: float = 10.0
+    # A direction outside the nose cone is flown directly when the room seen along it allows
+    # the speed flown (at least this much, so that a hover start may move off at it);
+    # otherwise through the cone's edge (safety.py, 2).
+    nose_free_speed_mps: float = 3.0
+    # The known-free room (safety.py, 1): a cell looked over (or flown over) blocks only where
+    # what may stand under the ray is more than this above the body's lowest point (the body's
+    # own footprint, marked at the skids' height, would otherwise block it as soon as it
+    # descends a little); and motion that keeps the body's distance to a cell within this of
+    # its present distance (passing alongside) is not "nearing" it.
+    room_height_tolerance_m: float = 0.5
+    room_distance_tolerance_m: float = 0.1
+    # NOE attitude limit: bank and pitch are limited so that the lowest point of the body
+    # (the tail boom when the nose pitches up) keeps this from the ground. 1.5 m: the
+    # near-miss threshold (sim/metrics.py); at 10 ft the limit is then 17.5 deg nose up (a
+    # 20 deg flare brought the tail boom to 1.16 m).
+    attitude_clearance_m: float = 1.5
+    # ... never below this: the stopping model's 1.5 m/s^2 deceleration needs 8.7 deg.
+    min_tilt_deg: float = 10.0
     # ---- Altitude profile (Fig. 4) ----
     profile_lookahead_s: float = 5.0  # look-ahead distance = speed x this
     max_climb_rate_mps: float = 3.0  # maximum altitude rate (climb), Fig. 4
@@ -103,3 +137,14 @@ class GuidanceParams:
     # (a third of the 10 ft clearance) is left to that loop instead of slowing down.
     climb_response_s: float = 1.0
     climb_tolerance_m: float = 1.0
+    # Descent-limited speed (issue 9; safe_speed.descent_limited_speed): ground more than this
+    # below the body's required altitude slows the helicopter so that it can follow it down
+    # at max_descent_rate_mps; never below descent_min_speed_mps (being high is not unsafe).
+    # Clear first what stands within body radius + stop margin ahead (altitude_profile.py,
+    # near_clear_m; issue 9: without it a hover in front of a wood never climbs).
+    # Only below this speed (m/s): faster, Fig. 4b's look-ahead climbs in time by itself, and
+    # clearing the whole footprint ahead at once would climb over every crown brushed in passing.
+    clear_ahead_first: bool = True
+    clear_ahead_speed_mps: float = 1.5
+    descent_tolerance_m: float = 3.0
+    descent_min_speed_mps: float = 2.0

@@ -362,7 +362,11 @@ def select_path(
     # guidance was designed to prefer contour flight in difficult spots over tenacious search
     # for open paths as in the maze problem." (Searching on while climbing over a wood found
     # short-lived gaps between its crowns and wove down into them, hover-turning among them.)
-    if previous is not None and previous.mode == "contour":
+    if (
+        previous is not None
+        and previous.mode == "contour"
+        and not _blocked_by_unknown_only(rmap, ref_bearing, dist, w)
+    ):
         return Selection("contour", ref, ref_bearing)
     # Fig. 3: search left, then right, for a clear path to a turning point.
     # Paths are built to pass edges with a little more than the clear-path half-width
@@ -390,6 +394,16 @@ def select_path(
         chosen = _tie_break(left, right, previous, ground_track_rad, ref_bearing, params)
     mode = "turn_left" if chosen is left else "turn_right"
     return Selection(mode, chosen.end_ne, chosen.bearing_rad, chosen.edge_ne, left, right)
+
+
+def _blocked_by_unknown_only(rmap: RangeMap, bearing: float, length: float, w: float) -> bool:
+    """The corridor is blocked, but only by cells never looked at (issue 9): the contour latch
+    is for climbing over obstacles, so it does not hold then (the search looks again)."""
+    if rmap.obstacle_m is None or rmap.unknown_m is None:
+        return False
+    obstacles = RangeMap(rmap.bearing_rad, rmap.obstacle_m, rmap.max_range_m, rmap.step_rad,
+                         rmap.full_circle)  # fmt: skip
+    return corridor_is_clear(obstacles, bearing, length, w)
 
 
 def _tie_break(

@@ -20,6 +20,18 @@ What "sufficiently large" means here (docs/guidance.md gives the argument at len
 - Relative to the flight altitude: not used. An obstacle is something to go *around* in NOE
   flight; whether the helicopter is momentarily higher (on a crest, or climbing over
   something) does not change that a tree in the next valley would have to be climbed.
+- Relative to the prior terrain (issue 9, "terrain is not an obstacle"): the cell must also
+  stand more than ``obstacle_rise_m`` above the prior (the coarse bare-terrain map the cell was
+  filled with, ``database.prior``). A steep hillside rises fast over the window but lies on the
+  prior (within its interpolation error); a tree, a house or a wall stands above both. On
+  steep wooded hills (slopes to 0.66) the window test alone called every bearing blocked.
+- Unknown is not free (issue 9): a cell that has never been looked at (no return, and no
+  ray or the body has passed over it: ``database.seen`` and ``database.ceiling``) is blocked
+  at its range, ``unknown_m[k]``, from ``unknown_blind_m`` on. Nearer than that the sensor
+  cannot have seen the sides of a corridor yet (the nose-mounted 60 deg field of view spans
+  a corridor's 9.7 m half-width only from ~22 m ahead of the centre of gravity), so there the
+  safety layer (``guidance.safety``) keeps the body inside what has been seen instead.
+  ``range_m`` is the nearer of the two, so Fig. 3 treats an unknown cell as an obstacle.
 - Relative to the helicopter's size: the rise threshold is the clearance (10 ft): a smaller
   rise passes below the skids while the altitude profile follows the lower ground. The
   helicopter's width enters the path selection (corridor of half-width + margin), not this test.
@@ -54,8 +66,10 @@ class RangeMap:
 
     ``bearing_rad[k]``: bin centre, absolute (from north, clockwise: the W frame's heading
     convention), wrapped to [-pi, pi); bins are ordered left to right (increasing bearing).
-    ``range_m[k]``: minimum range (m) to an obstacle, ``max_range_m`` when none is within it.
+    ``range_m[k]``: minimum range (m) to an obstacle or an unknown cell, ``max_range_m`` when
+    none is within it: what Fig. 3 plans on.
     ``full_circle``: the bins close on themselves (the last is adjacent to the first).
+    ``obstacle_m`` / ``unknown_m``: the two parts of ``range_m`` (None: no unknown part).
     """
 
     bearing_rad: np.ndarray
@@ -63,6 +77,8 @@ class RangeMap:
     max_range_m: float
     step_rad: float
     full_circle: bool
+    obstacle_m: np.ndarray | None = None
+    unknown_m: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -154,7 +170,7 @@ def _block_floor(heights, i_lo, i_hi, j_lo, j_hi, nb, bmax, bfloor):
 
 @njit(cache=True, nogil=True)
 def _range_map_kernel(
-    heights, n0, e0, cell, pn, pe, az0, step, nbins, full, max_range, rise, n_back, out
+    heights, prior, n0, e0, cell, pn, pe, az0, step, nbins, full, max_range, rise, n_back, out
 ):
     """Fill ``out`` (nbins,) with the minimum obstacle range per bin (see module docstring).
 
@@ -206,6 +222,8 @@ def _range_map_kernel(
                     h = heights[i, j]
                     if h - floor <= rise:
                         continue  # no baseline can be low enough (see _block_floor)
+                    if not h - prior[i, j] > rise:
+                        continue  # on the prior terrain: a hillside, not an obstacle
                     _cell_into_bins(
                         heights, i, j, h, dn, di, n0, e0, cell, pe, icf, jcf, half_diag, az0,
                         step, nbins, full, max_range, rise, n_back, out,
@@ -270,19 +288,53 @@ def _cell_into_bins(
             out[k] = r_near
 
 
+@njit(cache=True, nogil=True)
+def _unknown_kernel(seen, ceiling, n0, e0, cell, pn, pe, bearings, blind, max_range, out):
+    """Per bin: the range at which its centre ray first meets a cell never looked at
+    (``not seen and ceiling == inf``), sampled every half cell from ``blind`` on, less the
+    cell's half-diagonal (its nearest possible point); ``max_range`` when none."""
+    ni, nj = seen.shape
+    half_diag = cell * math.sqrt(0.5)
+    ds = 0.5 * cell
+    for k in range(bearings.shape[0]):
+        out[k] = max_range
+        cb = math.cos(bearings[k])
+        sb = math.sin(bearings[k])
+        s = blind
+        while s < max_range + half_diag:
+            fi = (pn + s * cb - n0) / cell
+            fj = (pe + s * sb - e0) / cell
+            if not (fi >= 0.0 and fj >= 0.0 and fi < ni and fj < nj):
+                out[k] = max(0.0, min(max_range, s - half_diag))  # off the grid: unknown
+                break
+            i = int(fi)
+            j = int(fj)
+            if not seen[i, j] and ceiling[i, j] == np.inf:
+                out[k] = max(0.0, min(max_range, s - half_diag))
+                break
+            s += ds
+
+
 def compute_range_map(database, p_ne, psi_rad: float, params: GuidanceParams) -> RangeMap:
     """The 2D range map about heading ``psi_rad`` from the helicopter at ``p_ne``.
 
     ``database`` follows ``noeflight.sensing.database.InertialDatabase``: ``heights`` (i north,
-    j east, heights up), ``origin_ne`` (south-west corner), ``cell_m``.
+    j east, heights up), ``origin_ne`` (south-west corner), ``cell_m``, and for the prior test
+    and the unknown cells ``prior``, ``seen`` and ``ceiling`` (a database without them, such as
+    a synthetic one in a test, is all known and has no prior test).
     """
     az0, step, n, full = sector_layout(psi_rad, params)
     out = np.empty(n)
     cell = float(database.cell_m)
     n_back = int(math.ceil(params.obstacle_rise_window_m / cell))
     n0, e0 = database.origin_ne
+    heights = database.heights
+    prior = getattr(database, "prior", None)
+    if prior is None or not params.obstacle_above_prior:
+        prior = np.full(np.shape(heights), -np.inf, dtype=np.asarray(heights).dtype)
     _range_map_kernel(
-        database.heights,
+        heights,
+        prior,
         float(n0),
         float(e0),
         cell,
@@ -298,4 +350,23 @@ def compute_range_map(database, p_ne, psi_rad: float, params: GuidanceParams) ->
         out,
     )
     bearings = _bin_bearings(az0, step, n)
-    return RangeMap(bearings, out, float(params.range_map_max_m), step, full)
+    max_range = float(params.range_map_max_m)
+    seen = getattr(database, "seen", None)
+    ceiling = getattr(database, "ceiling", None)
+    if seen is None or ceiling is None or not params.unknown_is_blocked:
+        return RangeMap(bearings, out, max_range, step, full, out, None)
+    unknown = np.empty(n)
+    _unknown_kernel(
+        seen,
+        ceiling,
+        float(n0),
+        float(e0),
+        cell,
+        float(p_ne[0]),
+        float(p_ne[1]),
+        bearings,
+        float(params.unknown_blind_m),
+        max_range,
+        unknown,
+    )
+    return RangeMap(bearings, np.minimum(out, unknown), max_range, step, full, out, unknown)

@@ -64,3 +64,27 @@ def climb_limited_speed(
         return float(nominal_mps)
     v = np.asarray(s_m, dtype=float)[mask] / (need[mask] / climb_rate_mps + response_s)
     return float(min(nominal_mps, max(0.0, float(v.min()))))
+
+
+def descent_limited_speed(
+    s_m: np.ndarray,
+    h_required_m: np.ndarray,
+    h_now_m: float,
+    nominal_mps: float,
+    descent_rate_mps: float,
+    response_s: float,
+    tolerance_m: float,
+) -> float:
+    """The mirror of ``climb_limited_speed`` for ground that falls away (issue 9: "descents
+    follow the terrain down, within limits"): the largest v <= nominal such that, for every
+    point ahead at distance s lying dh = h_now - h_required > tolerance below, the maximum
+    descent rate after the response time brings the body down by the time it gets there:
+        v <= s / (dh / descent_rate + response).
+    Not a safety limit (being high is safe) but NOE's: on a steep down-slope the helicopter
+    slows so that it can stay near the ground instead of sailing off the crest."""
+    need = h_now_m - np.asarray(h_required_m, dtype=float)
+    mask = need > tolerance_m
+    if not mask.any():
+        return float(nominal_mps)
+    v = np.asarray(s_m, dtype=float)[mask] / (need[mask] / descent_rate_mps + response_s)
+    return float(min(nominal_mps, max(0.0, float(v.min()))))

@@ -1,0 +1,400 @@
+"""The safety layer (issue 9): every guidance law's command goes through it.
+
+DESIGN.md's block between the guidance and the autopilot: "known-free room along the velocity,
+nose within the field of view, speed and heading clipped so it can always stop in seen space".
+It is one block that every law passes (paper, contour-only, vfh, a user's own), applied by the
+closed loop to whatever ``GuidanceOutput`` a law returns, so a user's law is as safe as the
+paper's. Each guidance cycle:
+
+1. **Unknown is not free: the known-free room.** Along a direction from the helicopter, the
+   room is how far its body (the disc of ``body.half_width_m`` about the centre of gravity, the
+   rotor's reach) can move before it would touch, or come nearer than it is now to, a
+   *blocking* cell of the inertial database. A cell blocks when
+   - it has never been looked at (no return, no ray and not the body has passed over it:
+     ``database.seen`` / ``database.ceiling``), or
+   - what may stand in it (its highest return, or for a cell only looked over the lowest ray
+     that crossed it) is above the body's lowest point now and more than ``obstacle_rise_m``
+     above the prior terrain (terrain is left to the altitude profile's climb- and
+     descent-limited speeds, which slow for what cannot be climbed or followed).
+   The body's distance to a cell is measured to the cell's square (2 m: the database's
+   resolution; a face can be up to a cell nearer than it is). "Nearer than it is now": a cell
+   the body is already within ``half_width_m`` of (a wall beside the start) blocks only motion
+   that brings the body closer to it, so flying along or away from it is allowed.
+   The rooms along the commanded direction and along the velocity limit V_d by the stopping
+   model of the safe speed (Sec. II.B): ``v t_r + v^2 / (2 a) + margin <= room``. So at every
+   cycle the helicopter can stop inside space that has been seen, at any speed, hover taxi
+   included.
+2. **The nose leads.** When the commanded direction lies outside the sensor's field of view less
+   ``nose_margin_deg`` (the nose cone), the helicopter is sent along the cone's edge nearest to
+   it instead (the same segment length), and the heading is commanded to the direction: in
+   forward flight the wind frame turns the nose with the velocity, so the turn proceeds as fast
+   as the sensor sweeps the way ahead; below the autopilot's wind-frame blend speed the nose
+   turns on the spot at the hover-turn rate while the body moves only along the cone's edge.
+   Translation stays limited by the room along the edge, i.e. by what has been seen there, and
+   the room along the velocity stops a slide towards unseen space.
+   Named exception, the sensor's blind band: straight ahead, the part of the rotor's swept band
+   nearer than ``mount_forward + half_width / tan(fov / 2 - nose_margin)`` (~20 m) lies outside
+   the nose-mounted field of view and cannot be seen from the nose at all; in steady flight it
+   was seen from farther back, but at a cold start (or just after a turn on the spot) it has
+   not been. Unknown cells there do not block motion within the nose cone (they still block a
+   turn or a slide towards them). Without the exception no start could ever move.
+3. **A safe start** follows from 1 and 2: the first cycles have only the first frame's cone
+   (and the body's own footprint, ``InertialDatabase.occupy``) known.
+4. **A NOE attitude limit.** The largest bank and pitch the autopilot may command is limited by
+   the height above the database's ground so that the lowest point of the body (the tail boom
+   and tail rotor when the nose pitches up, the rotor disc's tip in a bank) keeps
+   ``attitude_clearance_m`` from it (``PathCommand.tilt_max_rad``), never below
+   ``min_tilt_deg`` (the attitude the stopping model's deceleration needs).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numba import njit
+
+from noeflight.control.command import PathCommand
+from noeflight.frames import wrap_pi
+from noeflight.guidance.params import GuidanceParams
+from noeflight.guidance.safe_speed import safe_speed
+from noeflight.vehicle.geometry import BodyShape
+
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+@dataclass(frozen=True)
+class SafetyState:
+    """What the safety layer did this cycle (for logs, tests and the report)."""
+
+    room_m: float  # known-free room along the commanded direction
+    room_velocity_m: float  # ... along the velocity (inf when hovering)
+    speed_limit_mps: float  # the limit the rooms set on V_d
+    nose_turn: bool  # the heading was commanded to the direction (nose leads)
+    tilt_max_rad: float  # NOE attitude limit commanded
+
+
+@njit(cache=True, nogil=True)
+def _square_dist(cn, ce, half, pn, pe):
+    dn = abs(pn - cn) - half
+    de = abs(pe - ce) - half
+    if dn < 0.0:
+        dn = 0.0
+    if de < 0.0:
+        de = 0.0
+    return math.sqrt(dn * dn + de * de)
+
+
+@njit(cache=True, nogil=True)
+def _blocking(heights, seen, ceiling, prior, i, j, h_low, rise, v_tol):
+    """0: free; 1: a seen return above the body's lowest point (an obstacle); 3: looked over
+    (or flown over) but what is under the ray may stand above the body's lowest point (more
+    than ``v_tol`` above); 2: never looked at. Rises of at most ``rise`` above the prior are
+    terrain, left to the altitude profile."""
+    if seen[i, j]:
+        top = heights[i, j]
+        return 1 if (top > h_low and top - prior[i, j] > rise) else 0
+    c = ceiling[i, j]
+    if c == np.inf:
+        return 2
+    return 3 if (c > h_low + v_tol and c - prior[i, j] > rise) else 0
+
+
+@njit(cache=True, nogil=True)
+def _first_approach(cn, ce, half, pn, pe, un, ue, s_max, thr):
+    """The first s in [0, s_max] at which the distance from (pn, pe) + s u to the square of
+    centre (cn, ce) falls below thr (the distance is convex in s), or -1 when it never does."""
+    if _square_dist(cn, ce, half, pn, pe) < thr:
+        return 0.0
+    lo = 0.0
+    hi = s_max
+    a = hi - _GOLDEN * (hi - lo)
+    b = lo + _GOLDEN * (hi - lo)
+    fa = _square_dist(cn, ce, half, pn + a * un, pe + a * ue)
+    fb = _square_dist(cn, ce, half, pn + b * un, pe + b * ue)
+    for _ in range(40):
+        if hi - lo < 0.02:
+            break
+        if fa <= fb:
+            hi = b
+            b = a
+            fb = fa
+            a = hi - _GOLDEN * (hi - lo)
+            fa = _square_dist(cn, ce, half, pn + a * un, pe + a * ue)
+        else:
+            lo = a
+            a = b
+            fa = fb
+            b = lo + _GOLDEN * (hi - lo)
+            fb = _square_dist(cn, ce, half, pn + b * un, pe + b * ue)
+    s_min = lo if fa <= fb else hi
+    if _square_dist(cn, ce, half, pn + s_min * un, pe + s_min * ue) >= thr:
+        return -1.0
+    lo = 0.0
+    hi = s_min
+    for _ in range(40):
+        if hi - lo < 0.02:
+            break
+        mid = 0.5 * (lo + hi)
+        if _square_dist(cn, ce, half, pn + mid * un, pe + mid * ue) < thr:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@njit(cache=True, nogil=True)
+def known_room_kernel(
+    heights,
+    seen,
+    ceiling,
+    prior,
+    n0,
+    e0,
+    cell,
+    pn,
+    pe,
+    bearing,
+    radius,
+    max_len,
+    h_low,
+    rise,
+    psi,
+    blind_len,
+    use_blind,
+    v_tol,
+    d_tol,
+):
+    """The known-free room (module docstring, 1) along ``bearing``, at most ``max_len``.
+
+    Distances are to the cells' squares. A seen obstacle (code 1) stops the body where it
+    would come within min(radius, the body's present distance to the nearest seen obstacle
+    less ``d_tol``): flying along a wall already within reach is allowed, nearing it is not.
+    Any other blocking cell (codes 2, 3) stops it where it would come within min(radius, its
+    own present distance less ``d_tol``). ``use_blind``: cells never looked at ahead of the
+    centre of gravity along the heading ``psi`` and nearer than ``blind_len`` do not block
+    (the blind band)."""
+    ni, nj = seen.shape
+    half = 0.5 * cell
+    un = math.cos(bearing)
+    ue = math.sin(bearing)
+    hn = math.cos(psi)
+    he = math.sin(psi)
+    reach = max_len + radius + cell
+    i_lo = max(0, int(math.floor((pn - reach - n0) / cell)))
+    i_hi = min(ni - 1, int(math.floor((pn + reach - n0) / cell)))
+    j_lo = max(0, int(math.floor((pe - reach - e0) / cell)))
+    j_hi = min(nj - 1, int(math.floor((pe + reach - e0) / cell)))
+    diag = half * math.sqrt(2.0)
+    # The body's present distance to the nearest cell that may hold something (within reach).
+    r_near = radius + diag
+    d_obst = np.inf
+    ii_lo = max(0, int(math.floor((pn - r_near - n0) / cell)))
+    ii_hi = min(ni - 1, int(math.floor((pn + r_near - n0) / cell)))
+    jj_lo = max(0, int(math.floor((pe - r_near - e0) / cell)))
+    jj_hi = min(nj - 1, int(math.floor((pe + r_near - e0) / cell)))
+    for i in range(ii_lo, ii_hi + 1):
+        cn = n0 + (i + 0.5) * cell
+        for j in range(jj_lo, jj_hi + 1):
+            if _blocking(heights, seen, ceiling, prior, i, j, h_low, rise, v_tol) == 1:
+                d0 = _square_dist(cn, e0 + (j + 0.5) * cell, half, pn, pe)
+                if d0 < d_obst:
+                    d_obst = d0
+    thr_obst = radius if radius < d_obst - d_tol else d_obst - d_tol
+    best = max_len
+    for i in range(i_lo, i_hi + 1):
+        cn = n0 + (i + 0.5) * cell
+        qn = cn - pn
+        for j in range(j_lo, j_hi + 1):
+            ce = e0 + (j + 0.5) * cell
+            qe = ce - pe
+            along = qn * un + qe * ue
+            if along < -(radius + diag) or along - diag - radius > best:
+                continue  # behind, or beyond what is already found
+            cross = abs(-qn * ue + qe * un)
+            if cross > radius + diag:
+                continue  # the swept band never reaches it
+            code = _blocking(heights, seen, ceiling, prior, i, j, h_low, rise, v_tol)
+            if code == 0:
+                continue
+            if code == 1:
+                thr = thr_obst
+            else:
+                if code == 2 and use_blind:
+                    a_h = qn * hn + qe * he
+                    if 0.0 < a_h < blind_len:
+                        continue
+                d0 = _square_dist(cn, ce, half, pn, pe)
+                thr = radius if radius < d0 - d_tol else d0 - d_tol
+            if thr <= 0.0:
+                continue  # touching already (the closed loop judges contact)
+            s = _first_approach(cn, ce, half, pn, pe, un, ue, best, thr)
+            if s >= 0.0 and s < best:
+                best = s
+    return best
+
+
+def _tilt_table(body: BodyShape, max_deg: float = 60.0, step_deg: float = 0.5):
+    """Lowest point of the body below the centre of gravity (m, down) against a nose-up pitch,
+    a nose-down pitch and a bank (each alone), on a grid of angles: (angles, up, down, bank)."""
+    ang = np.radians(np.arange(0.0, max_deg + 1e-9, step_deg))
+    pts, radii = body.sample_points_B()
+    out = []
+    for axis, sign in (("pitch", 1.0), ("pitch", -1.0), ("roll", 1.0)):
+        low = np.empty(len(ang))
+        for k, a in enumerate(ang):
+            c, s = math.cos(sign * a), math.sin(sign * a)
+            if axis == "pitch":  # nose up = +theta: x forward goes up (z down gets -x s)
+                z = -pts[:, 0] * s + pts[:, 2] * c
+            else:  # right bank: y right goes down
+                z = pts[:, 1] * s + pts[:, 2] * c
+            low[k] = float((z + radii).max())
+        out.append(low)
+    return ang, out[0], out[1], out[2]
+
+
+class SafetyLayer:
+    """The safety layer of the module docstring, one per flight (it keeps no memory but the
+    body's tilt table)."""
+
+    def __init__(
+        self,
+        params: GuidanceParams,
+        body: BodyShape,
+        *,
+        fov_rad: float,
+        mount_forward_m: float,
+        speed_mps: float,
+        phi_max_rad: float,
+    ) -> None:
+        self.params = params
+        self.body = body
+        self.radius_m = float(body.half_width_m)
+        self.speed_mps = float(speed_mps)
+        cone = 0.5 * fov_rad - math.radians(params.nose_margin_deg)
+        self.cone_rad = max(cone, math.radians(1.0))
+        self.blind_m = float(mount_forward_m) + self.radius_m / math.tan(self.cone_rad)
+        self.phi_max_rad = float(phi_max_rad)
+        self._ang, self._low_up, self._low_down, self._low_bank = _tilt_table(body)
+
+    # ------------------------------------------------------------------ pieces
+    def room(self, database, p_ne, bearing: float, h_low: float, psi: float, max_len: float):
+        """Known-free room (m) along ``bearing`` from ``p_ne`` for a body whose lowest point is
+        at ``h_low`` (up), heading ``psi``; the blind band applies when the bearing is within
+        the nose cone."""
+        use_blind = abs(wrap_pi(bearing - psi)) <= self.cone_rad
+        n0, e0 = database.origin_ne
+        return float(
+            known_room_kernel(
+                database.heights,
+                database.seen,
+                database.ceiling,
+                database.prior,
+                float(n0),
+                float(e0),
+                float(database.cell_m),
+                float(p_ne[0]),
+                float(p_ne[1]),
+                float(bearing),
+                self.radius_m,
+                float(max_len),
+                float(h_low),
+                float(self.params.obstacle_rise_m),
+                float(psi),
+                self.blind_m,
+                use_blind,
+                float(self.params.room_height_tolerance_m),
+                float(self.params.room_distance_tolerance_m),
+            )
+        )
+
+    def tilt_limit(self, h_cg_agl_m: float) -> float:
+        """The NOE attitude limit (module docstring, 4) at a centre-of-gravity height above the
+        ground: the largest angle at which no part of the body comes within
+        ``attitude_clearance_m`` of the ground, for nose up, nose down and bank alike."""
+        P = self.params
+        room = h_cg_agl_m - P.attitude_clearance_m
+        lim = self.phi_max_rad
+        for low in (self._low_up, self._low_down, self._low_bank):
+            ok = low <= room
+            if not ok[0]:
+                k = 0
+            else:
+                bad = np.nonzero(~ok)[0]
+                k = len(low) - 1 if len(bad) == 0 else int(bad[0]) - 1
+            lim = min(lim, float(self._ang[k]))
+        return max(lim, math.radians(P.min_tilt_deg))
+
+    # ------------------------------------------------------------------ the cycle
+    def apply(self, gout, p_W, v_W, psi_rad: float, database):
+        """The law's ``GuidanceOutput`` made safe: its command's V_d limited by the rooms, its
+        heading commanded where the nose must lead, its tilt limited near the ground.
+        Returns (GuidanceOutput, SafetyState)."""
+        P = self.params
+        cmd: PathCommand = gout.command
+        pn, pe = float(p_W[0]), float(p_W[1])
+        h_cg = -float(p_W[2])
+        h_low = h_cg - self.body.skid_below_cg_m
+        vn, ve = float(v_W[0]), float(v_W[1])
+        speed_h = math.hypot(vn, ve)
+        dn, de = cmd.end_ne[0] - pn, cmd.end_ne[1] - pe
+        dist = math.hypot(dn, de)
+        if dist > 0.5:
+            beta = math.atan2(de, dn)
+        elif cmd.heading_rad is not None:
+            beta = float(cmd.heading_rad)
+        else:
+            beta = psi_rad
+        v_stop = max(self.speed_mps, speed_h, cmd.speed_mps)
+        max_len = (
+            (v_stop * P.stop_reaction_s + v_stop * v_stop / (2.0 * P.stop_decel_mps2))
+            + P.stop_margin_m
+            + 1.0
+        )
+        # 1. The room along the commanded direction.
+        room_d = self.room(database, (pn, pe), beta, h_low, psi_rad, max_len)
+        limit = safe_speed(room_d, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m)
+        # 2. The nose leads: a direction outside the nose cone that has not been seen far enough
+        # for the speed flown is approached through the cone's edge (the helicopter turns
+        # towards it as fast as the sensor sweeps the way), and the heading is commanded to it
+        # (honoured below the wind-frame blend speed).
+        heading = cmd.heading_rad
+        nose_turn = False
+        end_ne = cmd.end_ne
+        off = wrap_pi(beta - psi_rad)
+        if abs(off) > self.cone_rad and dist > 0.5:
+            nose_turn = True
+            if heading is None:
+                heading = beta
+            if limit < min(float(cmd.speed_mps), max(speed_h, P.nose_free_speed_mps)):
+                beta = wrap_pi(psi_rad + math.copysign(self.cone_rad, off))
+                end_ne = (pn + dist * math.cos(beta), pe + dist * math.sin(beta))
+                room_d = self.room(database, (pn, pe), beta, h_low, psi_rad, max_len)
+                limit = safe_speed(
+                    room_d, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m
+                )
+        elif heading is not None and abs(wrap_pi(heading - psi_rad)) > self.cone_rad:
+            nose_turn = True  # a hover-turn of the law's
+        room_v = math.inf
+        if speed_h > P.ground_track_min_speed_mps:
+            chi = math.atan2(ve, vn)
+            room_v = self.room(database, (pn, pe), chi, h_low, psi_rad, max_len)
+            limit = min(
+                limit,
+                safe_speed(room_v, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m),
+            )
+        speed = min(float(cmd.speed_mps), limit)
+        h_ground = float(database.height_at_point(pn, pe))
+        tilt = self.tilt_limit(h_cg - h_ground)
+        new_cmd = replace(
+            cmd, end_ne=end_ne, speed_mps=speed, heading_rad=heading, tilt_max_rad=tilt
+        )
+        state = SafetyState(room_d, room_v, limit, nose_turn, tilt)
+        out = replace(
+            gout,
+            command=new_cmd,
+            path_end_ne=end_ne,
+            safe_speed_mps=min(gout.safe_speed_mps, speed),
+        )
+        return out, state
