@@ -161,15 +161,18 @@ def test_pipeline_fuses_each_frame_one_sensor_period_later():
     from noeflight.sim.loop import fly
 
     sc = _short_fig6(0.5)
-    plain = fly(sc, snapshots=(0.0,), sensor_pipeline=False)
-    piped = fly(sc, snapshots=(0.0,), sensor_pipeline=True)
-    (a,) = plain.snapshots
-    (b,) = piped.snapshots  # asked for t = 0: the first frame is fused at the next tick
-    assert a.t == 0.0 and b.t == pytest.approx(0.1)
-    # the same frame (the pose at t = 0, the same noise draws), one period later
-    assert a.range_image.tobytes() == b.range_image.tobytes()
-    assert a.db_heights.tobytes() == b.db_heights.tobytes()
-    assert np.isfinite(a.range_image).sum() > 1000
+    plain = fly(sc, snapshots=(0.0, 0.1), sensor_pipeline=False)
+    piped = fly(sc, snapshots=(0.0, 0.1), sensor_pipeline=True)
+    a0, a1 = plain.snapshots
+    b0, b1 = piped.snapshots
+    # the first frame is cast at once in both (the sensor was on before the flight began)
+    assert a0.t == 0.0 and b0.t == 0.0
+    assert a0.range_image.tobytes() == b0.range_image.tobytes()
+    # the next one: taken at t = 0.1 from the same pose, fused one period later when piped
+    assert a1.t == pytest.approx(0.1) and b1.t == pytest.approx(0.2)
+    assert a1.range_image.tobytes() == b1.range_image.tobytes()
+    assert a1.db_heights.tobytes() == b1.db_heights.tobytes()
+    assert np.isfinite(a1.range_image).sum() > 1000
 
 
 @pytest.mark.slow

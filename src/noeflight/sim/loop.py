@@ -34,6 +34,7 @@ from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
+from noeflight.guidance.safety import SafetyLayer
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
 from noeflight.sensing.database import InertialDatabase
@@ -58,8 +59,13 @@ SENSOR_STREAM_KEY = 1 << 20
 # (the autopilot keeps |phi| <= phi_max; 80 deg means control is lost, not a manoeuvre).
 DIVERGED_ATTITUDE_DEG = 80.0
 DIVERGED_SPEED_MPS = 120.0
-# Collision checks: at the log rate, and every base tick once the body is this close.
-CLOSE_CLEARANCE_M = 3.0
+# Near misses (summary "near_misses"): episodes with clearance under this (m).
+NEAR_MISS_M = 1.5
+# Collision and clearance are judged by conservative advancement (``_FlightLoop.run``): after
+# a clearance c the next check comes before the body could have closed c - NEAR_MISS_M at the
+# fastest any of its points moves (|v| + |omega| r_body), and at every base tick below
+# NEAR_MISS_M; so no contact and no near miss falls between two checks, at any log rate.
+# The body's points move no faster than |v| + |omega| * this factor * its largest extent.
 # Default max_time_s when the scenario leaves it open: the route at the nominal speed,
 # times this factor, plus a fixed allowance for hover-turns and climbs.
 TIMEOUT_FACTOR = 2.5
@@ -88,6 +94,10 @@ _GUIDANCE_COLUMNS = (
     "h_cmd_m",
     "speed_cmd_mps",
     "safe_speed_mps",
+    "room_m",
+    "room_velocity_m",
+    "tilt_max_deg",
+    "nose_turn",
 )
 
 
@@ -102,6 +112,7 @@ class FlightSetup:
     sensor: RangeSensor
     database: InertialDatabase
     guidance: object
+    safety: SafetyLayer | None
     autopilot: Autopilot
     schedule: RateSchedule
     x0: np.ndarray
@@ -152,6 +163,16 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
     guidance = make_guidance(
         gp, body, scenario.route.waypoints, scenario.flight.speed_mps, scenario.flight.clearance_m
     )
+    safety = None
+    if gp.safety_layer:
+        safety = SafetyLayer(
+            gp,
+            body,
+            fov_rad=math.radians(sp.fov_deg),
+            mount_forward_m=sp.mount_forward_m,
+            speed_mps=scenario.flight.speed_mps,
+            phi_max_rad=math.radians(ap.phi_max_deg),
+        )
     autopilot = Autopilot(ap, vparams, base_rate_hz=base_hz)
     autopilot.reset(tr.x, heading_rad=heading)
     return FlightSetup(
@@ -162,6 +183,7 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
         sensor=sensor,
         database=database,
         guidance=guidance,
+        safety=safety,
         autopilot=autopilot,
         schedule=schedule,
         x0=tr.x.copy(),
@@ -217,7 +239,7 @@ class _FlightLoop:
         sched = s.schedule
         dt = sched.dt
         world, body, heli, db = s.world, s.body, s.helicopter, s.database
-        ap, guidance, sensor = s.autopilot, s.guidance, s.sensor
+        ap, guidance, sensor, safety = s.autopilot, s.guidance, s.sensor, s.safety
         goal = np.asarray(sc.route.waypoints[-1], dtype=float)
         goal_r2 = sc.route.goal_radius_m**2
         route_ne = np.asarray(sc.route.waypoints, dtype=float)
@@ -241,6 +263,14 @@ class _FlightLoop:
         frame = None
         min_clear = math.inf
         clear = math.inf
+        # the judge (conservative advancement, see NEAR_MISS_M): next tick to check
+        next_check = 0
+        r_body = _body_extent(body)
+        near_misses = 0
+        in_near = False
+        near_min = math.inf
+        distance = 0.0
+        self.safety_state = None
         outcome = Outcome.TIMEOUT
         message = Outcome.TIMEOUT.message
         k = 0
@@ -258,7 +288,7 @@ class _FlightLoop:
                 for sh in db.recenter((p_W[0], p_W[1])):
                     events.append(Event(t, "database_shift", _shift_detail(sh)))
                 t1 = perf()
-                if pipeline:
+                if pipeline and k > 0:
                     # SENSOR PIPELINE (a named latency of one sensor period): fuse the
                     # frame cast from the pose of the previous sensor tick, then start this
                     # tick's frame on a helper thread; it is cast while the guidance, the
@@ -267,10 +297,13 @@ class _FlightLoop:
                     frame = pending.finish() if pending is not None else None
                     pending = sensor.scan_start(p_W, R_WB)
                 else:
+                    # (with the pipeline, the first frame too: the sensor was on before the
+                    # flight began, so the first guidance cycle has a frame)
                     frame = sensor.scan(p_W, R_WB)
                 t2 = perf()
                 if frame is not None:
                     db.fuse(frame.points_W)
+                    db.carve(frame.origin_W, frame.points_W)
                 t3 = perf()
                 T["database"] += (t1 - t0) + (t3 - t2)
                 T["sensing"] += t2 - t1
@@ -294,7 +327,11 @@ class _FlightLoop:
             if k % guidance_period == 0:
                 t0 = perf()
                 psi = float(quat_to_euler(x[SL_Q])[2])
+                # the body is here: nothing in its footprint rises above its lowest point
+                db.occupy((p_W[0], p_W[1]), body.half_width_m, -p_W[2] - body.skid_below_cg_m)
                 gout = guidance.update(p_W.copy(), x[SL_V].copy(), psi, db)
+                if safety is not None:
+                    gout, self.safety_state = safety.apply(gout, p_W, x[SL_V], psi, db)
                 cmd = gout.command
                 for kind, detail in gout.events:
                     events.append(Event(t, kind, detail))
@@ -307,12 +344,24 @@ class _FlightLoop:
             t1 = perf()
             T["autopilot"] += t1 - t0
             # -- log one row per log tick (the autopilot's slow-loop rate by default)
-            if k % log_period == 0:
+            if k % log_period == 0 or k >= next_check:
                 if R_WB is None:
                     R_WB = quat_to_dcm(x[SL_Q])
                 clear = float(world.clearance(p_W, R_WB, body))
                 min_clear = min(min_clear, clear)
-                self._log(rec, t, x, ap, gout, db, clear)
+                next_check = k + _ticks_until_check(clear, x, r_body, dt)
+                if clear < NEAR_MISS_M:
+                    if not in_near:
+                        near_misses += 1
+                        in_near = True
+                        near_min = clear
+                        near_t0 = t
+                    near_min = min(near_min, clear)
+                elif in_near:
+                    in_near = False
+                    events.append(Event(t, "near_miss", _near_detail(near_t0, t, near_min)))
+                if k % log_period == 0 or clear <= 0.0:
+                    self._log(rec, t, x, ap, gout, db, clear)
                 T["logging"] += perf() - t1
                 if clear <= 0.0:
                     outcome, message = Outcome.COLLIDED, _collision_message(t, p_W)
@@ -321,8 +370,10 @@ class _FlightLoop:
                 self.progress(t, s.max_time_s, decisions)
             # -- integrate (Sec. III.A)
             t0 = perf()
+            x_prev0, x_prev1 = x[0], x[1]
             x = heli.step(stick, dt)
             k += 1
+            distance += math.hypot(x[0] - x_prev0, x[1] - x_prev1)
             t1 = perf()
             T["plant"] += t1 - t0
             # -- judge: envelope, collision, goal
@@ -330,13 +381,6 @@ class _FlightLoop:
             if bad:
                 outcome, message = Outcome.DIVERGED, f"t = {k * dt:.2f} s: {bad}"
                 break
-            if clear < CLOSE_CLEARANCE_M and k % log_period != 0:
-                clear = float(world.clearance(x[SL_P], quat_to_dcm(x[SL_Q]), body))
-                min_clear = min(min_clear, clear)
-                if clear <= 0.0:
-                    self._log(rec, k * dt, x, ap, gout, db, clear)
-                    outcome, message = Outcome.COLLIDED, _collision_message(k * dt, x[SL_P])
-                    break
             dn, de = x[0] - goal[0], x[1] - goal[1]
             if dn * dn + de * de <= goal_r2:
                 self._log(rec, k * dt, x, ap, gout, db, math.nan)
@@ -345,6 +389,10 @@ class _FlightLoop:
             T["judge"] += perf() - t1
         if pending is not None:
             pending.finish()  # never leave a helper casting into the sensor's buffers
+        if in_near:
+            events.append(Event(k * dt, "near_miss", _near_detail(near_t0, k * dt, near_min)))
+        self.near_misses = near_misses
+        self.distance_m = distance
         flight_time = min(k, n_ticks) * dt
         if self.progress is not None:
             self.progress(flight_time, s.max_time_s, decisions)
@@ -406,6 +454,13 @@ class _FlightLoop:
             gout.command.speed_mps,
             gout.safe_speed_mps,
         ]
+        st = self.safety_state
+        if st is None:
+            row += [math.nan, math.nan, math.nan, math.nan]
+        else:
+            rv = st.room_velocity_m
+            tilt = st.tilt_max_rad * RAD_TO_DEG
+            row += [st.room_m, rv if rv < math.inf else math.nan, tilt, float(st.nose_turn)]
         rec.append_values(gout.mode, self._idx_all, row)
 
     def _result(self, rec, events, snapshots, outcome, message, flight_time, min_clear, route_ne):
@@ -439,6 +494,10 @@ class _FlightLoop:
             version=noeflight.__version__,
         )
         summary["timing_s"] = {k: round(v, 6) for k, v in self.timing.items()}
+        # From the flight itself, not the log rows (issue 10): every plant tick.
+        summary["distance_m"] = float(getattr(self, "distance_m", summary["distance_m"]))
+        summary["near_misses"] = int(getattr(self, "near_misses", 0))
+        summary["near_miss_threshold_m"] = NEAR_MISS_M
         return FlightResult(
             scenario_name=sc.name,
             scenario_toml=dump_scenario(sc),
@@ -476,6 +535,33 @@ def _diverged(x: np.ndarray, att_limit: float) -> str:
     if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > DIVERGED_SPEED_MPS:
         return "speed left the envelope"
     return ""
+
+
+def _body_extent(body) -> float:
+    """Largest distance of any point of the body from the centre of gravity (m)."""
+    pts, radii = body.sample_points_B()
+    return float(np.max(np.linalg.norm(pts, axis=1) + radii))
+
+
+def _ticks_until_check(clear: float, x: np.ndarray, r_body: float, dt: float) -> int:
+    """Conservative advancement (see NEAR_MISS_M): base ticks that may pass before the body,
+    no point of which moves faster than |v| + |omega| r_body, could have closed the clearance
+    down to NEAR_MISS_M; 1 (every tick) below it."""
+    margin = clear - NEAR_MISS_M
+    if not margin > 0.0:
+        return 1
+    v = x[SL_V]
+    w = x[SL_OMEGA]
+    speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    rate = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    bound = speed + rate * r_body
+    if not bound > 0.0:
+        return 1 << 30
+    return max(1, int(margin / (bound * dt)))
+
+
+def _near_detail(t0: float, t1: float, c_min: float) -> str:
+    return f"clearance under {NEAR_MISS_M:g} m from {t0:.2f} s to {t1:.2f} s, least {c_min:.2f} m"
 
 
 def _shift_detail(sh) -> str:

@@ -52,6 +52,10 @@ NUMERIC_COLUMNS = (
     "h_cmd_m",  # commanded altitude (-r_zd)
     "speed_cmd_mps",  # V_d after the safe-speed limit
     "safe_speed_mps",
+    "room_m",  # the safety layer's known-free room along the commanded direction (issue 9)
+    "room_velocity_m",  # ... along the velocity (NaN at a hover)
+    "tilt_max_deg",  # the safety layer's NOE attitude limit
+    "nose_turn",  # 1 when the safety layer turned the nose to the commanded direction
     "h_terrain_m",  # true terrain under the helicopter
     "h_db_m",  # inertial-database altitude under the helicopter
     "clearance_m",  # body to true world (NaN where not evaluated)
