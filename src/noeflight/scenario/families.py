@@ -52,7 +52,7 @@ ROTOR_RADIUS_M = body_shape(VEHICLE_MODELS["generic"]()).rotor_radius_m  # 6.71 
 
 # Target flight length in nominal seconds (routes are scaled to it), and the time limit:
 # TIME_FACTOR x nominal + TIME_ALLOWANCE_S, so a stuck flight ends soon as a timeout.
-TARGET_FLIGHT_S = 30.0
+TARGET_FLIGHT_S = 20.0
 TIME_FACTOR = 2.0
 TIME_ALLOWANCE_S = 30.0
 # The schema knows a separate start speed only if it has this key (it does not today).
@@ -238,9 +238,7 @@ def walls(
             for kt in speeds_kt:
                 side = int(rng.choice([-1, 1]))
                 turn = round(float(rng.uniform(*turn_deg_range)))
-                out.append(
-                    wall_scene(ROTOR_RADIUS_M + gap, direction, kt, side, turn, seed=seed)
-                )
+                out.append(wall_scene(ROTOR_RADIUS_M + gap, direction, kt, side, turn, seed=seed))
     return out
 
 
@@ -280,13 +278,10 @@ def street_scene(width_m: float, route: str, speed_kt: float, seed: int = 0) -> 
     end = (length * math.cos(a), length * math.sin(a))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2, int(width_m * 10))))
     n0, n1 = -60.0, max(end[0], 0.0) + 40.0
-    houses = _house_row(rng, 0.5 * width_m, 1, n0, n1) + _house_row(
-        rng, -0.5 * width_m, -1, n0, n1
-    )
+    houses = _house_row(rng, 0.5 * width_m, 1, n0, n1) + _house_row(rng, -0.5 * width_m, -1, n0, n1)
     raw = {
         "description": (
-            f"street family: street {width_m:g} m between faces, route {route}, "
-            f"{speed_kt:g} kt"
+            f"street family: street {width_m:g} m between faces, route {route}, {speed_kt:g} kt"
         ),
         "seed": int(seed),
         "flight": {"heading_deg": 0.0},
@@ -304,9 +299,7 @@ def streets(
     speeds_kt: Iterable[float] = (3, 15),
     seed: int = 0,
 ) -> list[Scene]:
-    return [
-        street_scene(w, r, kt, seed=seed) for w in widths_m for r in routes for kt in speeds_kt
-    ]
+    return [street_scene(w, r, kt, seed=seed) for w in widths_m for r in routes for kt in speeds_kt]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -394,18 +387,17 @@ def ahead_scene(
         "route": {"waypoints": [_pt(0, 0), _pt(total, 0)]},
     }
     if kind == "tree":
-        raw["tree"] = [{"at": _pt(distance_m + 3.0, offset_m), "height_m": 12.0,
-                        "crown_radius_m": 3.0}]
+        raw["tree"] = [
+            {"at": _pt(distance_m + 3.0, offset_m), "height_m": 12.0, "crown_radius_m": 3.0}
+        ]
     elif kind == "house":
         raw["house"] = [_house((distance_m + 4.0, offset_m), (12.0, 8.0), 7.0, heading=90.0)]
     elif kind == "pole":
-        raw["pole"] = [{"at": _pt(distance_m + 0.15, offset_m), "height_m": 10.0,
-                        "radius_m": 0.15}]
+        raw["pole"] = [{"at": _pt(distance_m + 0.15, offset_m), "height_m": 10.0, "radius_m": 0.15}]
     else:
         raise ValueError(f"kind must be one of {AHEAD_KINDS}, not {kind!r}")
     raw["description"] = (
-        f"ahead family: a {kind} {distance_m:g} m ahead (offset {offset_m:+.2f} m), "
-        f"{speed_kt:g} kt"
+        f"ahead family: a {kind} {distance_m:g} m ahead (offset {offset_m:+.2f} m), {speed_kt:g} kt"
     )
     name = f"ahead-{kind}-{distance_m:g}m"
     if offset_m:

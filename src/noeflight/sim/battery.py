@@ -125,9 +125,17 @@ def fly_scene(
     threshold_m: float = NEAR_MISS_M,
 ) -> dict[str, Any]:
     """Fly one scene and return its row."""
-    result = fly_scenario_from(scene, sensor_threads=sensor_threads, sensor_pipeline=sensor_pipeline)
+    result = fly_scenario_from(
+        scene, sensor_threads=sensor_threads, sensor_pipeline=sensor_pipeline
+    )
     return evaluate(scene, result, threshold_m)
 
 
-__all__ = ["NEAR_MISS_M", "ROW_COLUMNS", "evaluate", "fly_scene", "fly_scenario_from",
-           "near_miss_count"]
+__all__ = [
+    "NEAR_MISS_M",
+    "ROW_COLUMNS",
+    "evaluate",
+    "fly_scene",
+    "fly_scenario_from",
+    "near_miss_count",
+]
