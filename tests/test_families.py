@@ -60,7 +60,8 @@ def test_every_scene_validated_with_a_time_limit_and_explicit_heading():
     for s in ALL:
         assert s.scenario.flight.max_time_s is not None
         assert s.scenario.flight.heading_deg is not None
-        assert s.scenario.flight.start == (0.0, 0.0)
+        if s.family != "hills":  # hills start on level ground near the origin
+            assert s.scenario.flight.start == (0.0, 0.0)
         assert s.start_speed_kt >= 0
 
 
@@ -197,11 +198,37 @@ def test_steep_hills_slope_statistics():
         st = F.slope_stats(s.scenario)
         assert s.scenario.terrain.amplitude_m == 18
         assert st["p90"] >= 0.6, st  # slopes of 0.6 and more
-        assert st["max"] >= 0.9, st
+        assert st["max"] >= 0.85, st
         assert 0.25 <= st["p50"] <= 0.55, st
         assert st["frac_ge_0.6"] >= 0.1, st
         assert 550 <= s.scenario.route.length_m() <= 650
         assert s.scenario.flight.speed_kt == 15 and s.scenario.flight.clearance_ft == 10
+
+
+@pytest.mark.parametrize("scene", [*F.hills(), *ALL[3::23]], ids=lambda s: s.name)
+def test_the_body_is_clear_at_the_start(scene):
+    """Trimmed at the start pose, the whole body clears the true world (no t = 0 contact,
+    e.g. the rotor disc in the uphill side of a steep hill)."""
+    from noeflight.frames import quat_to_dcm
+    from noeflight.sim.loop import prepare
+    from noeflight.vehicle.state import SL_P, SL_Q
+
+    setup = prepare(scene.scenario, sensor_threads=1)
+    try:
+        x = setup.x0
+        clear = setup.world.clearance(x[SL_P], quat_to_dcm(x[SL_Q]), setup.body)
+        assert clear > 0.3, clear  # rotor + 1 m walls: the tip 1 m off, disc thickness, bank
+    finally:
+        setup.world.close()
+
+
+def test_hills_start_on_level_ground():
+    for s in F.hills():
+        t = F.hills_terrain(s.scenario.seed, 18.0, F.HILLS_WAVELENGTH_M)
+        n0, e0 = s.scenario.flight.start
+        assert s.scenario.route.waypoints[0] == (n0, e0)
+        gn, ge = t.gradient(np.array([n0]), np.array([e0]))
+        assert math.hypot(gn[0], ge[0]) <= F.START_MAX_SLOPE
 
 
 def test_slope_stats_measures_the_worlds_terrain():

@@ -24,7 +24,8 @@ Families (every one parameterised and seeded; the defaults make the battery of
   slope 0.6 or more, 90th percentile 0.64-0.77, max 1.0-1.2 over seeds 1-6;
   see :func:`slope_stats`), random trees in a corridor along a ~600 m route, 15 kt, 10 ft.
 
-Frame: every scene starts at ``[0, 0]``; ``flight.heading_deg`` is given explicitly.
+Frame: every scene starts at ``[0, 0]`` (hills: at the level spot nearest the origin, see
+:func:`level_start`); ``flight.heading_deg`` is given explicitly.
 
 A 0 kt start: ``flight.speed_kt`` is the nominal speed *and* the start speed, and the schema
 requires it > 0 (``PositiveReal``), so a hover start cannot be written in a scenario file.
@@ -456,17 +457,29 @@ def hills_scene(
     def rot(u: float, v: float) -> list[float]:  # along u, right v -> [n, e]
         return _pt(u * c - v * s, u * s + v * c)
 
+    # The start: the nearest point to the origin where the ground within START_PAD_M is
+    # nearly level (on a 0.6 slope the rotor disc 10 ft up touches the uphill side at t = 0).
+    n0, e0 = level_start(hills_terrain(seed, amplitude_m, wavelength_m))
+
+    def at(u: float, v: float) -> list[float]:
+        p = rot(u, v)
+        return _pt(p[0] + n0, p[1] + e0)
+
     half = 0.5 * route_m
-    wps = [rot(0, 0), rot(half, bend), rot(route_m, 0)]
+    wps = [at(0, 0), at(half, bend), at(route_m, 0)]
     lo, hi = -60.0 + min(bend, 0.0), 60.0 + max(bend, 0.0)
-    polygon = [rot(30, lo), rot(route_m - 20, lo), rot(route_m - 20, hi), rot(30, hi)]
+    polygon = [at(30, lo), at(route_m - 20, lo), at(route_m - 20, hi), at(30, hi)]
     raw = {
         "description": (
             f"hills family: steep wooded hills, amplitude {amplitude_m:g} m, wavelength "
             f"{wavelength_m:g} m, {density_per_ha:g} trees/ha, {route_m:g} m route"
         ),
         "seed": int(seed),
-        "flight": {"heading_deg": _r(math.degrees(psi)), "clearance_ft": float(clearance_ft)},
+        "flight": {
+            "start": wps[0],
+            "heading_deg": _r(math.degrees(psi)),
+            "clearance_ft": float(clearance_ft),
+        },
         "route": {"waypoints": wps},
         "terrain": {
             "kind": "hills",
@@ -492,6 +505,37 @@ def hills_scene(
         "heading_deg": math.degrees(psi),
     }
     return _make(name, "hills", raw, speed_kt, speed_kt, params)
+
+
+START_PAD_M = 10.0  # the ground within this of a hills start is nearly level
+START_MAX_SLOPE = 0.15
+
+
+def hills_terrain(seed: int, amplitude_m: float, wavelength_m: float):
+    """The true terrain ``build_world`` draws for a hills scenario of this seed (its first
+    child seed sequence; the terrain does not depend on the route or the objects)."""
+    from noeflight.world.terrain import HillsTerrain
+
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])
+    return HillsTerrain(float(amplitude_m), float(wavelength_m), rng)
+
+
+def level_start(terrain, search_m: float = 200.0, step_m: float = 5.0) -> tuple[float, float]:
+    """The grid point nearest the origin (within ``search_m``) whose ground within
+    START_PAD_M has slope <= START_MAX_SLOPE everywhere (sampled every 2 m)."""
+    g = np.arange(-search_m, search_m + step_m / 2, step_m)
+    nn, ee = np.meshgrid(g, g, indexing="ij")
+    order = np.argsort(np.hypot(nn, ee), axis=None)
+    pad = np.arange(-START_PAD_M, START_PAD_M + 1.0, 2.0)
+    pn, pe = np.meshgrid(pad, pad, indexing="ij")
+    keep = np.hypot(pn, pe) <= START_PAD_M
+    pn, pe = pn[keep], pe[keep]
+    for k in order:
+        n, e = float(nn.flat[k]), float(ee.flat[k])
+        gn, ge = terrain.gradient(n + pn, e + pe)
+        if float(np.max(np.hypot(gn, ge))) <= START_MAX_SLOPE:
+            return n, e
+    raise ValueError(f"no level start within {search_m} m of the origin")
 
 
 def hills(seeds: Iterable[int] = range(1, 7), **kw: Any) -> list[Scene]:
