@@ -22,7 +22,8 @@ Families (every one parameterised and seeded; the defaults make the battery of
   20, 30 or 50 m ahead of the centre of gravity, at 15 kt.
 - ``hills``: steep wooded hills (amplitude 18 m, wavelength 180 m; over the routes of
   seeds 1-6 the slope's median is 0.32-0.45, its 90th percentile 0.64-0.77, its max
-  0.89-1.23, 12-28 % of the area at 0.6 or more; see :func:`slope_stats`), random trees in a corridor along a ~600 m route, 15 kt, 10 ft.
+  0.89-1.23, 12-28 % of the area at 0.6 or more; see :func:`slope_stats`), random trees
+  in a corridor along a ~600 m route, 15 kt, 10 ft.
 
 Frame: every scene starts at ``[0, 0]`` (hills: at the level spot nearest the origin, see
 :func:`level_start`); ``flight.heading_deg`` is given explicitly.
