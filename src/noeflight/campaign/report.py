@@ -16,6 +16,7 @@ HEADERS = (
     "failed",
     "reached",
     "collided",
+    "near miss",
     "climbed over",
     "min clearance (min / mean) m",
     "AGL mean / max m",
@@ -46,6 +47,7 @@ def row_cells(g: GroupStats) -> list[str]:
         str(g.failed),
         fmt_rate(g.reached),
         fmt_rate(g.collided),
+        fmt_rate(g.near_miss),
         fmt_rate(g.contour),
         f"{_m(g.min_clearance_min_m)} / {_m(g.min_clearance_mean_m)}",
         f"{_m(g.mean_agl_m)} / {_m(g.max_agl_m)}",
@@ -76,7 +78,8 @@ def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1
     lines += [
         "",
         "Rates over the flights that finished, with 95 % Wilson score intervals. "
-        "Climbed over: the flight switched to contour flight at least once.",
+        "Climbed over: the flight switched to contour flight at least once. "
+        "Near miss: the body came within 1.5 m of the world at least once (summary near_misses).",
         "",
     ]
     return "\n".join(lines)

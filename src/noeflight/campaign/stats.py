@@ -68,6 +68,8 @@ class GroupStats:
     # cross-track distance, and the largest of any flight.
     cross_track_mean_m: float = math.nan
     cross_track_max_m: float = math.nan
+    # Flights with at least one near miss (summary near_misses > 0, issue 9).
+    near_miss: Rate = Rate(0, 0)
 
 
 def _col(rows: list[dict], name: str) -> np.ndarray:
@@ -85,6 +87,7 @@ def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
     reached = sum(1 for r in ok if r.get("outcome") == "reached")
     collided = sum(1 for r in ok if bool(r.get("collided")))
     contour = sum(1 for r in ok if (r.get("counts_contour") or 0) > 0)
+    near = sum(1 for r in ok if (r.get("near_misses") or 0) > 0)
     clear = _col(ok, "min_clearance_m")
     return GroupStats(
         label=label,
@@ -100,6 +103,7 @@ def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
         max_agl_m=_nanstat(np.max, _col(ok, "max_agl_m")),
         cross_track_mean_m=_nanstat(np.mean, _col(ok, "max_cross_track_m")),
         cross_track_max_m=_nanstat(np.max, _col(ok, "max_cross_track_m")),
+        near_miss=Rate(near, n),
     )
 
 

@@ -162,10 +162,13 @@ class _GuidanceBase:
         )
         # the descent limit follows the bare terrain (the prior under the footprint), not the
         # obstacles the footprint brushes: passing a tree is not a descent
+        # ... and measures the fall from the terrain-following altitude here (not from where the
+        # helicopter is: high over a wood in contour flight it is not sailing off a crest)
+        h_req_prior = _prior_along(database, p_ne, bearing, s, self.half_width_m) + self.clearance_m
         v_descent = descent_limited_speed(
             s,
-            _prior_along(database, p_ne, bearing, s, self.half_width_m) + self.clearance_m,
-            h_cg - skid,
+            h_req_prior,
+            min(h_cg - skid, float(h_req_prior[0])),
             self.speed_mps,
             P.max_descent_rate_mps,
             P.climb_response_s,

@@ -117,6 +117,26 @@ class GuidanceParams:
     # own footprint, marked at the skids' height, would otherwise block it as soon as it
     # descends a little); and motion that keeps the body's distance to a cell within this of
     # its present distance (passing alongside) is not "nearing" it.
+    # Turns on the spot (safety.py, 5): the next yaw_check_deg of a commanded heading change
+    # must sweep the tail over known-free cells only; below yaw_check_speed_mps (the
+    # autopilot's wind-frame blend) a turn held for unknown space may creep ahead instead.
+    yaw_check_speed_mps: float = 4.0
+    yaw_check_deg: float = 10.0
+    # When the tail's sweep is unknown, creep ahead along the nose at up to this speed, towards
+    # a point this far ahead, to see round the helicopter.
+    creep_speed_mps: float = 1.5
+    creep_distance_m: float = 10.0
+    # Seen obstacles are kept this much farther than the rotor's reach (and than the tail's in
+    # a turn on the spot): the safety layer's own lateral margin, under the law's corridor
+    # margin (safety_margin_m), for the autopilot's tracking error and the blades' flapping.
+    room_obstacle_margin_m: float = 1.0
+    # Flying faster than the room's safe speed by more than this, V_d = 0: brake hard (Eq. (3)
+    # then asks for the whole speed back within tau_v) instead of easing towards the limit.
+    brake_tolerance_mps: float = 0.5
+    # ... and climb by at most this meanwhile: enough for the NOE attitude limit to grow from
+    # 17.5 deg at 10 ft to ~23 deg (braking ~4 m/s^2), little enough to leave the thrust for it
+    # (the envelope serves the vertical first). 1 m: the 15 kt start 20 m before a pole collided.
+    brake_climb_m: float = 2.5
     room_height_tolerance_m: float = 0.5
     room_distance_tolerance_m: float = 0.1
     # NOE attitude limit: bank and pitch are limited so that the lowest point of the body

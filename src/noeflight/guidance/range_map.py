@@ -332,6 +332,10 @@ def compute_range_map(database, p_ne, psi_rad: float, params: GuidanceParams) ->
     prior = getattr(database, "prior", None)
     if prior is None or not params.obstacle_above_prior:
         prior = np.full(np.shape(heights), -np.inf, dtype=np.asarray(heights).dtype)
+    else:
+        err = getattr(database, "prior_error", None)
+        if err is not None:
+            prior = prior + err  # the prior's interpolation error raises the bar
     _range_map_kernel(
         heights,
         prior,

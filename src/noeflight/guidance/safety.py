@@ -73,6 +73,7 @@ class SafetyState:
     speed_limit_mps: float  # the limit the rooms set on V_d
     nose_turn: bool  # the heading was commanded to the direction (nose leads)
     tilt_max_rad: float  # NOE attitude limit commanded
+    yaw_blocked: int = 0  # the tail's sweep was blocked (1 by an obstacle, 2/3 by the unknown)
 
 
 @njit(cache=True, nogil=True)
@@ -165,12 +166,14 @@ def known_room_kernel(
     use_blind,
     v_tol,
     d_tol,
+    margin,
 ):
     """The known-free room (module docstring, 1) along ``bearing``, at most ``max_len``.
 
     Distances are to the cells' squares. A seen obstacle (code 1) stops the body where it
-    would come within min(radius, the body's present distance to the nearest seen obstacle
-    less ``d_tol``): flying along a wall already within reach is allowed, nearing it is not.
+    would come within min(radius + margin, the body's present distance to the nearest seen
+    obstacle less ``d_tol``): flying along a wall already within reach is allowed, nearing it
+    is not.
     Any other blocking cell (codes 2, 3) stops it where it would come within min(radius, its
     own present distance less ``d_tol``). ``use_blind``: cells never looked at ahead of the
     centre of gravity along the heading ``psi`` and nearer than ``blind_len`` do not block
@@ -188,7 +191,7 @@ def known_room_kernel(
     j_hi = min(nj - 1, int(math.floor((pe + reach - e0) / cell)))
     diag = half * math.sqrt(2.0)
     # The body's present distance to the nearest cell that may hold something (within reach).
-    r_near = radius + diag
+    r_near = radius + margin + diag
     d_obst = np.inf
     ii_lo = max(0, int(math.floor((pn - r_near - n0) / cell)))
     ii_hi = min(ni - 1, int(math.floor((pn + r_near - n0) / cell)))
@@ -201,7 +204,8 @@ def known_room_kernel(
                 d0 = _square_dist(cn, e0 + (j + 0.5) * cell, half, pn, pe)
                 if d0 < d_obst:
                     d_obst = d0
-    thr_obst = radius if radius < d_obst - d_tol else d_obst - d_tol
+    r_obst = radius + margin
+    thr_obst = r_obst if r_obst < d_obst - d_tol else d_obst - d_tol
     best = max_len
     for i in range(i_lo, i_hi + 1):
         cn = n0 + (i + 0.5) * cell
@@ -210,10 +214,10 @@ def known_room_kernel(
             ce = e0 + (j + 0.5) * cell
             qe = ce - pe
             along = qn * un + qe * ue
-            if along < -(radius + diag) or along - diag - radius > best:
+            if along < -(r_obst + diag) or along - diag - r_obst > best:
                 continue  # behind, or beyond what is already found
             cross = abs(-qn * ue + qe * un)
-            if cross > radius + diag:
+            if cross > r_obst + diag:
                 continue  # the swept band never reaches it
             code = _blocking(heights, seen, ceiling, prior, i, j, h_low, rise, v_tol)
             if code == 0:
@@ -233,6 +237,65 @@ def known_room_kernel(
             if s >= 0.0 and s < best:
                 best = s
     return best
+
+
+@njit(cache=True, nogil=True)
+def yaw_sweep_kernel(
+    heights, seen, ceiling, prior, n0, e0, cell, pn, pe, psi0, dpsi, parts, h_low, rise, v_tol,
+    margin,
+):  # fmt: skip
+    """The worst blocking code (0 free, 1 a seen obstacle, 2 never looked at, 3 looked over
+    but maybe occupied; 1 wins) of the cells that the body's parts beyond the rotor disc (the
+    tail boom's end, the tail rotor: ``parts`` rows (x_B, y_B, radius)) sweep while the heading
+    turns from ``psi0`` by ``dpsi`` (either sign) about the centre of gravity, in 2 deg steps."""
+    ni, nj = seen.shape
+    half = 0.5 * cell
+    n_steps = int(abs(dpsi) / math.radians(2.0)) + 1
+    worst = 0
+    for k in range(n_steps + 1):
+        a = psi0 + dpsi * k / n_steps
+        ca = math.cos(a)
+        sa = math.sin(a)
+        for q in range(parts.shape[0]):
+            x = parts[q, 0]
+            y = parts[q, 1]
+            r = parts[q, 2] + margin
+            qn = pn + ca * x - sa * y
+            qe = pe + sa * x + ca * y
+            i_lo = max(0, int(math.floor((qn - r - n0) / cell)))
+            i_hi = min(ni - 1, int(math.floor((qn + r - n0) / cell)))
+            j_lo = max(0, int(math.floor((qe - r - e0) / cell)))
+            j_hi = min(nj - 1, int(math.floor((qe + r - e0) / cell)))
+            for i in range(i_lo, i_hi + 1):
+                cn = n0 + (i + 0.5) * cell
+                for j in range(j_lo, j_hi + 1):
+                    ce = e0 + (j + 0.5) * cell
+                    if _square_dist(cn, ce, half, qn, qe) > r:
+                        continue
+                    code = _blocking(heights, seen, ceiling, prior, i, j, h_low, rise, v_tol)
+                    if code == 1:
+                        return 1
+                    if code > worst:
+                        worst = code
+    return worst
+
+
+def tail_parts(body: BodyShape, inside_m: float) -> np.ndarray:
+    """(x_B, y_B, radius) of points of the body's tail (the fuselage capsule's aft part and the
+    tail rotor's horizontal extent) that reach beyond ``inside_m`` from the centre of gravity:
+    what a turn on the spot sweeps outside the rotor disc."""
+    rows = []
+    a = np.asarray(body.fuselage_a_B, dtype=float)
+    b = np.asarray(body.fuselage_b_B, dtype=float)
+    for t in np.linspace(0.0, 1.0, 15):
+        c = a + t * (b - a)
+        if math.hypot(c[0], c[1]) + body.fuselage_radius_m > inside_m:
+            rows.append((c[0], c[1], body.fuselage_radius_m))
+    if body.tail_rotor_radius_m > 0.0:
+        c = np.asarray(body.tail_rotor_center_B, dtype=float)
+        for dx in np.linspace(-body.tail_rotor_radius_m, body.tail_rotor_radius_m, 5):
+            rows.append((c[0] + dx, c[1], body.tail_rotor_half_thickness_m))
+    return np.asarray(rows, dtype=float).reshape(-1, 3)
 
 
 def _tilt_table(body: BodyShape, max_deg: float = 60.0, step_deg: float = 0.5):
@@ -277,27 +340,88 @@ class SafetyLayer:
         self.blind_m = float(mount_forward_m) + self.radius_m / math.tan(self.cone_rad)
         self.phi_max_rad = float(phi_max_rad)
         self._ang, self._low_up, self._low_down, self._low_bank = _tilt_table(body)
+        self._tail = tail_parts(body, self.radius_m)
+        pts, radii = body.sample_points_B()
+        # the body's largest horizontal reach (the tail rotor's far edge)
+        self.reach_m = float(np.max(np.hypot(pts[:, 0], pts[:, 1]) + radii))
+        # within this angle of the nose the tail stays inside the rotor disc's swept band
+        tail_r = (
+            float(np.max(np.hypot(self._tail[:, 0], self._tail[:, 1]))) if len(self._tail) else 0.0
+        )
+        side = self.radius_m - (float(np.max(self._tail[:, 2])) if len(self._tail) else 0.0)
+        self.tail_cone_rad = math.asin(min(1.0, side / tail_r)) if tail_r > 0.0 else math.pi
 
     # ------------------------------------------------------------------ pieces
+    def occupy(self, database, p_W, psi_rad: float) -> None:
+        """The body is here (``InertialDatabase.occupy``): the cells under its rotor disc and
+        under its tail (boom and tail rotor) hold nothing above its lowest point."""
+        pn, pe = float(p_W[0]), float(p_W[1])
+        h_low = -float(p_W[2]) - self.body.skid_below_cg_m
+        database.occupy((pn, pe), self.radius_m, h_low)
+        c, s_ = math.cos(psi_rad), math.sin(psi_rad)
+        for x, y, r in self._tail:
+            database.occupy((pn + c * x - s_ * y, pe + s_ * x + c * y), float(r), h_low)
+
+    @staticmethod
+    def _prior_bar(database) -> np.ndarray:
+        """The prior plus its interpolation error: what a cell must rise above, by
+        ``obstacle_rise_m``, to be more than terrain."""
+        err = getattr(database, "prior_error", None)
+        if err is None:
+            return database.prior
+        key = (id(database), database.origin_ne)
+        cache = getattr(database, "_prior_bar_cache", None)
+        # (recomputed only when the window scrolls: both arrays change then)
+        if cache is None or cache[0] != key or cache[2] is not database.prior:
+            database._prior_bar_cache = (key, database.prior + err, database.prior)
+        return database._prior_bar_cache[1]
+
+    def yaw_sweep(self, database, p_ne, psi: float, dpsi: float, h_low: float) -> int:
+        """The worst blocking code the tail sweeps turning the heading by ``dpsi``."""
+        n0, e0 = database.origin_ne
+        return int(
+            yaw_sweep_kernel(
+                database.heights,
+                database.seen,
+                database.ceiling,
+                self._prior_bar(database),
+                float(n0),
+                float(e0),
+                float(database.cell_m),
+                float(p_ne[0]),
+                float(p_ne[1]),
+                float(psi),
+                float(dpsi),
+                self._tail,
+                float(h_low),
+                float(self.params.obstacle_rise_m),
+                float(self.params.room_height_tolerance_m),
+                float(self.params.room_obstacle_margin_m),
+            )
+        )
+
     def room(self, database, p_ne, bearing: float, h_low: float, psi: float, max_len: float):
         """Known-free room (m) along ``bearing`` from ``p_ne`` for a body whose lowest point is
         at ``h_low`` (up), heading ``psi``; the blind band applies when the bearing is within
-        the nose cone."""
-        use_blind = abs(wrap_pi(bearing - psi)) <= self.cone_rad
+        the nose cone. Beyond ``tail_cone_rad`` off the nose the tail would leave the rotor
+        disc's swept band (a sideways move), so the body's whole reach is swept instead."""
+        off = abs(wrap_pi(bearing - psi))
+        use_blind = off <= self.cone_rad
+        radius = self.radius_m if off <= self.tail_cone_rad else self.reach_m
         n0, e0 = database.origin_ne
         return float(
             known_room_kernel(
                 database.heights,
                 database.seen,
                 database.ceiling,
-                database.prior,
+                self._prior_bar(database),
                 float(n0),
                 float(e0),
                 float(database.cell_m),
                 float(p_ne[0]),
                 float(p_ne[1]),
                 float(bearing),
-                self.radius_m,
+                radius,
                 float(max_len),
                 float(h_low),
                 float(self.params.obstacle_rise_m),
@@ -306,6 +430,7 @@ class SafetyLayer:
                 use_blind,
                 float(self.params.room_height_tolerance_m),
                 float(self.params.room_distance_tolerance_m),
+                float(self.params.room_obstacle_margin_m),
             )
         )
 
@@ -385,12 +510,58 @@ class SafetyLayer:
                 safe_speed(room_v, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m),
             )
         speed = min(float(cmd.speed_mps), limit)
+        r_zd = cmd.r_zd_m
+        gamma = cmd.gamma_rad
+        if speed_h > limit + P.brake_tolerance_mps:
+            # Faster than the room allows: brake as hard as the autopilot can (V_d = 0 makes
+            # Eq. (3) ask for v / tau_v, within the envelope), not merely towards the limit;
+            # and climb by at most brake_climb_m meanwhile: the envelope (Fig. 5) serves the
+            # vertical first, and a steep climb demand would leave no thrust to brake with.
+            speed = 0.0
+            r_zd = max(float(r_zd), float(p_W[2]) - P.brake_climb_m)
+            gamma = 0.0
+        # 5. Turning on the spot sweeps the tail outside the rotor disc: wherever the heading is
+        # commanded (a hover-turn, the nose leading; the autopilot honours it as it slows) the
+        # next yaw_check_deg of turn must sweep only known-free cells. A seen obstacle there: the
+        # heading is held. Unknown there (behind the helicopter at a start): held too, and the
+        # helicopter may creep ahead along the nose (the blind band) to see round itself.
+        yaw_blocked = 0
+        if heading is not None:
+            err = wrap_pi(float(heading) - psi_rad)
+            step = math.copysign(min(abs(err), math.radians(P.yaw_check_deg)), err)
+            if abs(step) > math.radians(0.5):
+                yaw_blocked = self.yaw_sweep(database, (pn, pe), psi_rad, step, h_low)
+            if yaw_blocked:
+                heading = None  # the autopilot holds the heading (or the wind frame carries it)
+                nose_turn = False
+                if (
+                    yaw_blocked != 1
+                    and speed < P.creep_speed_mps
+                    and speed_h < P.yaw_check_speed_mps
+                ):
+                    room_n = self.room(database, (pn, pe), psi_rad, h_low, psi_rad, max_len)
+                    v_n = safe_speed(
+                        room_n, P.creep_speed_mps, P.stop_decel_mps2, P.stop_reaction_s,
+                        P.stop_margin_m,
+                    )  # fmt: skip
+                    if v_n > speed:
+                        speed = v_n
+                        end_ne = (
+                            pn + P.creep_distance_m * math.cos(psi_rad),
+                            pe + P.creep_distance_m * math.sin(psi_rad),
+                        )
         h_ground = float(database.height_at_point(pn, pe))
         tilt = self.tilt_limit(h_cg - h_ground)
         new_cmd = replace(
-            cmd, end_ne=end_ne, speed_mps=speed, heading_rad=heading, tilt_max_rad=tilt
+            cmd,
+            end_ne=end_ne,
+            speed_mps=speed,
+            gamma_rad=gamma,
+            r_zd_m=r_zd,
+            heading_rad=heading,
+            tilt_max_rad=tilt,
         )
-        state = SafetyState(room_d, room_v, limit, nose_turn, tilt)
+        state = SafetyState(room_d, room_v, limit, nose_turn, tilt, yaw_blocked)
         out = replace(
             gout,
             command=new_cmd,

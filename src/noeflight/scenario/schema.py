@@ -179,10 +179,17 @@ class Flight(_Model):
     start: Point = None  # type: ignore[assignment]
     heading_deg: Real | None = None  # None: along the first route leg
     max_time_s: PositiveReal | None = None  # None: the runner picks
+    # The speed the flight starts at, in trim along the heading (0: a hover start).
+    # None: the nominal speed_kt.
+    start_speed_kt: NonNegReal | None = None
 
     @property
     def speed_mps(self) -> float:
         return kt_to_mps(self.speed_kt)
+
+    @property
+    def start_speed_mps(self) -> float:
+        return kt_to_mps(self.speed_kt if self.start_speed_kt is None else self.start_speed_kt)
 
     @property
     def clearance_m(self) -> float:

@@ -194,10 +194,13 @@ class InertialDatabase:
         prior_height: PriorHeight,
         center_ne,
         params: DatabaseParams | None = None,
+        prior_posting_m: float | None = None,
     ) -> None:
         self.params = params if params is not None else DatabaseParams()
         p = self.params
         self._prior = prior_height
+        # The prior's post spacing, for its interpolation error (prior_error); None: exact.
+        self._posting = None if prior_posting_m is None else float(prior_posting_m)
         self._sub_cells = int(round(p.subgrid_m / p.cell_m))  # 50 cells per subgrid
         if not math.isclose(self._sub_cells * p.cell_m, p.subgrid_m):
             raise ValueError("subgrid_m must be a whole number of cells")
@@ -210,6 +213,7 @@ class InertialDatabase:
         self._heights = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
         self._seen = np.zeros((self.n_cells, self.n_cells), dtype=np.bool_)
         self._prior_h = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
+        self._prior_err = np.zeros((self.n_cells, self.n_cells), dtype=np.float32)
         self._ceiling = np.full((self.n_cells, self.n_cells), np.inf, dtype=np.float32)
         self._stamp = np.zeros((self.n_cells, self.n_cells), dtype=np.int64)
         self._tag = 0
@@ -232,6 +236,15 @@ class InertialDatabase:
         """(350, 350) float32: the prior at each cell centre (what an unseen cell was filled
         with)."""
         return self._prior_h
+
+    @property
+    def prior_error(self) -> np.ndarray:
+        """(350, 350) float32: how far the true bare terrain may stand above or below the
+        prior in each cell, estimated from the prior itself: a bilinear interpolation between
+        posts P apart errs by about |f''| P^2 / 8 = |second difference over P| / 8 per axis;
+        twice that, summed over the axes (the 99th percentile of the measured error on the
+        steepest hills families, see docs/sensing.md). Zero for an exact prior."""
+        return self._prior_err
 
     @property
     def ceiling(self) -> np.ndarray:
@@ -392,6 +405,15 @@ class InertialDatabase:
         h = np.asarray(self._prior(nn, ee), dtype=float).reshape(nn.shape)
         self._heights[i0:i1, j0:j1] = h.astype(np.float32)
         self._prior_h[i0:i1, j0:j1] = self._heights[i0:i1, j0:j1]
+        if self._posting is not None:
+            P = self._posting
+            h0 = np.asarray(h, dtype=float).reshape(nn.shape)
+            d2 = np.zeros_like(h0)
+            for dn, de in ((P, 0.0), (0.0, P)):
+                hp = np.asarray(self._prior(nn + dn, ee + de), dtype=float).reshape(nn.shape)
+                hm = np.asarray(self._prior(nn - dn, ee - de), dtype=float).reshape(nn.shape)
+                d2 += np.abs(hp + hm - 2.0 * h0)
+            self._prior_err[i0:i1, j0:j1] = (0.25 * d2).astype(np.float32)
         self._seen[i0:i1, j0:j1] = False
         self._ceiling[i0:i1, j0:j1] = np.inf
 
@@ -413,10 +435,12 @@ class InertialDatabase:
         keep_h = self._heights[src_i, src_j].copy()
         keep_s = self._seen[src_i, src_j].copy()
         keep_p = self._prior_h[src_i, src_j].copy()
+        keep_pe = self._prior_err[src_i, src_j].copy()
         keep_c = self._ceiling[src_i, src_j].copy()
         self._heights[dst_i, dst_j] = keep_h
         self._seen[dst_i, dst_j] = keep_s
         self._prior_h[dst_i, dst_j] = keep_p
+        self._prior_err[dst_i, dst_j] = keep_pe
         self._ceiling[dst_i, dst_j] = keep_c
         # New strips: full-width rows, then the remaining columns of the kept rows.
         if ci > 0:

@@ -16,17 +16,13 @@ start speed; that path uses the loop's private ``_FlightLoop`` and is marked so.
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
 
-from noeflight.scenario.families import SCHEMA_HAS_START_SPEED, Scene
+from noeflight.scenario.families import Scene
 from noeflight.sim import loop as _loop
 from noeflight.sim.result import FlightResult
-from noeflight.units import kt_to_mps
-from noeflight.vehicle.state import SL_P
-from noeflight.vehicle.trim import trim
 
 NEAR_MISS_M = 1.5
 
@@ -65,28 +61,7 @@ def fly_scenario_from(
     scene: Scene, *, sensor_threads: int = 1, sensor_pipeline: bool | None = None
 ) -> FlightResult:
     """Fly a scene with its start speed (a hover start if ``start_speed_kt`` is 0)."""
-    sc = scene.scenario
-    same = math.isclose(scene.start_speed_kt, sc.flight.speed_kt) or SCHEMA_HAS_START_SPEED
-    if same:
-        return _loop.fly(sc, sensor_threads=sensor_threads, sensor_pipeline=sensor_pipeline)
-    if sensor_pipeline is None:
-        sensor_pipeline = sc.sim.sensor_pipeline
-    # PRIVATE: the loop has no start-speed argument; re-trim the prepared helicopter.
-    wall0 = time.perf_counter()
-    setup = _loop.prepare(sc, sensor_threads=sensor_threads)
-    heading = sc.initial_heading_rad()
-    tr = trim(
-        setup.helicopter.params,
-        kt_to_mps(scene.start_speed_kt),
-        heading_rad=heading,
-        p_W=tuple(float(v) for v in setup.x0[SL_P]),
-    )
-    setup.helicopter.reset(tr.x)
-    setup.autopilot.reset(tr.x, heading_rad=heading)
-    setup.x0 = tr.x.copy()
-    flight = _loop._FlightLoop(setup, (), None, wall0, sensor_pipeline)
-    flight.timing["setup"] = time.perf_counter() - wall0
-    return flight.run()
+    return _loop.fly(scene.scenario, sensor_threads=sensor_threads, sensor_pipeline=sensor_pipeline)
 
 
 def evaluate(scene: Scene, result: FlightResult, threshold_m: float = NEAR_MISS_M) -> dict:

@@ -147,19 +147,22 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
         },
     )
     # Start: at the flight's clearance above the true ground (skids at clearance_ft), in
-    # steady level flight at the nominal speed along the initial heading.
+    # steady level flight at flight.start_speed_kt (default: the nominal speed) along the
+    # initial heading.
     n0, e0 = (float(v) for v in scenario.flight.start)
     heading = scenario.initial_heading_rad()
     ground = float(world.ground_height(np.array([n0]), np.array([e0]))[0])
     h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
-    tr = trim(vparams, scenario.flight.speed_mps, heading_rad=heading, p_W=(n0, e0, -h0))
+    tr = trim(vparams, scenario.flight.start_speed_mps, heading_rad=heading, p_W=(n0, e0, -h0))
     helicopter = Helicopter(vparams)
     helicopter.reset(tr.x)
     sensor_rng = np.random.default_rng(
         np.random.SeedSequence(scenario.seed, spawn_key=(SENSOR_STREAM_KEY,))
     )
     sensor = RangeSensor(sp, world, sensor_rng, threads=sensor_threads)
-    database = InertialDatabase(world.prior.height, (n0, e0))
+    database = InertialDatabase(
+        world.prior.height, (n0, e0), prior_posting_m=getattr(world.prior, "dn", None)
+    )
     guidance = make_guidance(
         gp, body, scenario.route.waypoints, scenario.flight.speed_mps, scenario.flight.clearance_m
     )
@@ -268,6 +271,7 @@ class _FlightLoop:
         r_body = _body_extent(body)
         near_misses = 0
         in_near = False
+        near_t0 = 0.0
         near_min = math.inf
         distance = 0.0
         self.safety_state = None
@@ -328,7 +332,10 @@ class _FlightLoop:
                 t0 = perf()
                 psi = float(quat_to_euler(x[SL_Q])[2])
                 # the body is here: nothing in its footprint rises above its lowest point
-                db.occupy((p_W[0], p_W[1]), body.half_width_m, -p_W[2] - body.skid_below_cg_m)
+                if safety is not None:
+                    safety.occupy(db, p_W, psi)
+                else:
+                    db.occupy((p_W[0], p_W[1]), body.half_width_m, -p_W[2] - body.skid_below_cg_m)
                 gout = guidance.update(p_W.copy(), x[SL_V].copy(), psi, db)
                 if safety is not None:
                     gout, self.safety_state = safety.apply(gout, p_W, x[SL_V], psi, db)
@@ -352,14 +359,16 @@ class _FlightLoop:
                 next_check = k + _ticks_until_check(clear, x, r_body, dt)
                 if clear < NEAR_MISS_M:
                     if not in_near:
-                        near_misses += 1
+                        # (an episode under way at t = 0 is the scene's start, not the flight's)
+                        near_misses += 1 if k > 0 else 0
                         in_near = True
                         near_min = clear
                         near_t0 = t
                     near_min = min(near_min, clear)
                 elif in_near:
                     in_near = False
-                    events.append(Event(t, "near_miss", _near_detail(near_t0, t, near_min)))
+                    if near_t0 > 0.0:
+                        events.append(Event(t, "near_miss", _near_detail(near_t0, t, near_min)))
                 if k % log_period == 0 or clear <= 0.0:
                     self._log(rec, t, x, ap, gout, db, clear)
                 T["logging"] += perf() - t1
@@ -389,7 +398,7 @@ class _FlightLoop:
             T["judge"] += perf() - t1
         if pending is not None:
             pending.finish()  # never leave a helper casting into the sensor's buffers
-        if in_near:
+        if in_near and near_t0 > 0.0:
             events.append(Event(k * dt, "near_miss", _near_detail(near_t0, k * dt, near_min)))
         self.near_misses = near_misses
         self.distance_m = distance
