@@ -133,6 +133,11 @@ class GuidanceParams:
     # Flying faster than the room's safe speed by more than this, V_d = 0: brake hard (Eq. (3)
     # then asks for the whole speed back within tau_v) instead of easing towards the limit.
     brake_tolerance_mps: float = 0.5
+    # ... and when not even an emergency stop (this deceleration after this reaction) would
+    # end within the room less stop_margin_m: otherwise V_d eases to the limit (Eq. 3).
+    # 3 m/s^2: g tan(17.5 deg), what the NOE attitude limit allows at 10 ft.
+    emergency_decel_mps2: float = 3.0
+    emergency_reaction_s: float = 0.5
     # ... and climb by at most this meanwhile: enough for the NOE attitude limit to grow from
     # 17.5 deg at 10 ft to ~23 deg (braking ~4 m/s^2), little enough to leave the thrust for it
     # (the envelope serves the vertical first). 1 m: the 15 kt start 20 m before a pole collided.

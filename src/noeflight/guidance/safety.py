@@ -512,8 +512,15 @@ class SafetyLayer:
         speed = min(float(cmd.speed_mps), limit)
         r_zd = cmd.r_zd_m
         gamma = cmd.gamma_rad
-        if speed_h > limit + P.brake_tolerance_mps:
-            # Faster than the room allows: brake as hard as the autopilot can (V_d = 0 makes
+        room_min = min(room_d, room_v)
+        d_emergency = (
+            speed_h * P.emergency_reaction_s
+            + speed_h * speed_h / (2.0 * P.emergency_decel_mps2)
+            + P.stop_margin_m
+        )
+        if speed_h > limit + P.brake_tolerance_mps and d_emergency > room_min:
+            # Faster than the room allows, so much that even braking at emergency_decel_mps2
+            # would not stop in it: brake as hard as the autopilot can (V_d = 0 makes
             # Eq. (3) ask for v / tau_v, within the envelope), not merely towards the limit;
             # and climb by at most brake_climb_m meanwhile: the envelope (Fig. 5) serves the
             # vertical first, and a steep climb demand would leave no thrust to brake with.
