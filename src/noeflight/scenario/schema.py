@@ -223,7 +223,11 @@ class Sim(_Model):
 
 
 class Vehicle(_Model):
-    model: Literal["generic"] = "generic"
+    # "generic": the project's 6-DOF model (vehicle/model.py); "jsbsim": JSBSim's AH-1S
+    # (vehicle/jsbsim_plant.py, the optional extra noeflight[jsbsim]).
+    model: Literal["generic", "jsbsim"] = "generic"
+    # JSBSim's own AFCS as the SCAS (pitch and roll channels); only with model = "jsbsim".
+    jsbsim_scas: bool = False
 
 
 # ---------------------------------------------------------------------------------------------

@@ -45,10 +45,9 @@ from noeflight.sim.recorder import STATE_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
-from noeflight.vehicle.model import Helicopter
 from noeflight.vehicle.params import VEHICLE_MODELS
+from noeflight.vehicle.plant import Plant, start_plant
 from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
-from noeflight.vehicle.trim import trim
 from noeflight.world.build import build_world
 
 # The sensor-noise stream: a spawn key far from the world's children (0, 1, ... one per
@@ -98,7 +97,7 @@ class FlightSetup:
     scenario: Scenario
     world: object
     body: object
-    helicopter: Helicopter
+    helicopter: Plant
     sensor: RangeSensor
     database: InertialDatabase
     guidance: object
@@ -141,9 +140,15 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
     heading = scenario.initial_heading_rad()
     ground = float(world.ground_height(np.array([n0]), np.array([e0]))[0])
     h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
-    tr = trim(vparams, scenario.flight.speed_mps, heading_rad=heading, p_W=(n0, e0, -h0))
-    helicopter = Helicopter(vparams)
-    helicopter.reset(tr.x)
+    # The plant of vehicle.model in steady flight there (vehicle/plant.py); the autopilot
+    # inverts its model (the generic data sheet, or the one identified from JSBSim).
+    start = start_plant(
+        scenario.vehicle,
+        scenario.flight.speed_mps,
+        heading,
+        (n0, e0, -h0),
+        world.ground_height,
+    )
     sensor_rng = np.random.default_rng(
         np.random.SeedSequence(scenario.seed, spawn_key=(SENSOR_STREAM_KEY,))
     )
@@ -152,19 +157,19 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
     guidance = make_guidance(
         gp, body, scenario.route.waypoints, scenario.flight.speed_mps, scenario.flight.clearance_m
     )
-    autopilot = Autopilot(ap, vparams, base_rate_hz=base_hz)
-    autopilot.reset(tr.x, heading_rad=heading)
+    autopilot = Autopilot(ap, start.model, base_rate_hz=base_hz)
+    autopilot.reset(start.x0, heading_rad=heading)
     return FlightSetup(
         scenario=scenario,
         world=world,
         body=body,
-        helicopter=helicopter,
+        helicopter=start.plant,
         sensor=sensor,
         database=database,
         guidance=guidance,
         autopilot=autopilot,
         schedule=schedule,
-        x0=tr.x.copy(),
+        x0=start.x0.copy(),
         max_time_s=default_max_time_s(scenario),
     )
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ from noeflight.sim.recorder import STATE_COLUMNS
 from noeflight.units import KT_TO_MPS, RAD_TO_DEG
 from noeflight.vehicle.model import BASE_DT_S, Helicopter, derivatives_compiled
 from noeflight.vehicle.params import HelicopterParams, generic_helicopter, pack
+from noeflight.vehicle.plant import Plant, start_plant
 from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.vehicle.trim import trim
 
@@ -77,9 +79,16 @@ def fly_open_air(
     duration_s: float,
     autopilot_params: AutopilotParams | None = None,
     vehicle: HelicopterParams | None = None,
+    plant: Plant | None = None,
 ) -> dict[str, np.ndarray]:
     """Fly autopilot + plant from state x0 for duration_s; ``commands(t_s, x)`` is called at
-    every slow-loop step. Returns the time history (columns ``COLUMNS``)."""
+    every slow-loop step. Returns the time history (columns ``COLUMNS``).
+
+    ``plant``: any Plant (vehicle/plant.py), already in state x0, its ``params`` the model
+    the autopilot inverts; None: the generic model of ``vehicle``. The flown specific force
+    is the generic model's derivative, or a central difference of the plant's velocity."""
+    if plant is not None:
+        return _fly_plant(plant, x0, commands, duration_s, autopilot_params)
     vehicle = vehicle if vehicle is not None else generic_helicopter()
     ap = Autopilot(autopilot_params, vehicle, base_rate_hz=1.0 / BASE_DT_S)
     heli = Helicopter(vehicle)
@@ -143,11 +152,97 @@ def fly_open_air(
     return {c: rows[:, i] for i, c in enumerate(COLUMNS)}
 
 
+def _row(t, x, stick, ap, cmd, af) -> tuple:
+    e = quat_to_euler(np.ascontiguousarray(x[SL_Q]))
+    ec = ap.attitude_cmd_rad
+    v = x[SL_V]
+    return (
+        t,
+        x[0],
+        x[1],
+        -x[2],
+        math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
+        v[0],
+        v[1],
+        v[2],
+        e[0] * RAD_TO_DEG,
+        e[1] * RAD_TO_DEG,
+        e[2] * RAD_TO_DEG,
+        *(x[SL_OMEGA] * RAD_TO_DEG),
+        *stick,
+        *ap.a_c_W,
+        *ap.a_d_W,
+        *af,
+        ap.k,
+        float(ap.envelope_case),
+        ec[0] * RAD_TO_DEG,
+        ec[1] * RAD_TO_DEG,
+        ec[2] * RAD_TO_DEG,
+        ap.collective_cmd,
+        ap.wind_weight,
+        cmd.end_ne[0],
+        cmd.end_ne[1],
+        -cmd.r_zd_m,
+        cmd.speed_mps,
+    )
+
+
+def _fly_plant(plant, x0, commands, duration_s, autopilot_params) -> dict[str, np.ndarray]:
+    """fly_open_air on any Plant: the flown specific force from the velocity by central
+    differences over one base step either side of the row."""
+    vehicle = plant.params
+    ap = Autopilot(autopilot_params, vehicle, base_rate_hz=1.0 / BASE_DT_S)
+    x = plant.x
+    ap.reset(x)
+    period = round(1.0 / (BASE_DT_S * ap.params.slow_rate_hz))
+    n = int(round(duration_s / BASE_DT_S))
+    rows = np.full((n // period + 1, len(COLUMNS)), np.nan)
+    g = vehicle.g_mps2
+    cmd = None
+    v_prev = x[SL_V].copy()
+    pending = None  # (row index, velocity one step before)
+    j = 0
+    i_af = COLUMNS.index("af_n_mps2")
+    for k in range(n + 1):
+        if k % period == 0:
+            cmd = commands(k * BASE_DT_S, x)
+        stick = ap.update(k, x, cmd)
+        if k % period == 0:
+            rows[j] = _row(k * BASE_DT_S, x, stick, ap, cmd, (math.nan,) * 3)
+            pending = (j, v_prev)
+            j += 1
+        v_prev = x[SL_V].copy()
+        if k < n:
+            x = plant.step(stick, BASE_DT_S)
+            if pending is not None:
+                af = (x[SL_V] - pending[1]) / (2.0 * BASE_DT_S)
+                af[2] -= g
+                rows[pending[0], i_af : i_af + 3] = af
+                pending = None
+    rows = rows[:j]
+    if not np.all(np.isfinite(x)):
+        raise FloatingPointError("open-air flight diverged (non-finite state)")
+    return {c: rows[:, i] for i, c in enumerate(COLUMNS)}
+
+
 def feeder_commands(feeder: PathFeeder) -> Callable[[float, np.ndarray], PathCommand]:
     def commands(t_s: float, x: np.ndarray) -> PathCommand:
         return feeder.update(x[SL_P], x[SL_V])
 
     return commands
+
+
+@dataclass(frozen=True)
+class _VehicleChoice:
+    """The scenario's [vehicle] table's keys, for a flight without a scenario."""
+
+    model: str
+    jsbsim_scas: bool = False
+
+
+def _flat_ground(n, e) -> np.ndarray:
+    """The open-air demo's ground: flat at 0 m."""
+    return np.zeros_like(np.asarray(n, dtype=float))
 
 
 def distance_to_polyline(points_ne: np.ndarray, waypoints_ne: np.ndarray) -> np.ndarray:
@@ -167,8 +262,11 @@ def fly_demo(
     autopilot_params: AutopilotParams | None = None,
     vehicle: HelicopterParams | None = None,
     feeder_params: PathFeederParams | None = None,
+    model: str = "generic",
 ) -> tuple[dict[str, np.ndarray], PathFeeder]:
-    """The demonstration flight (DEMO_WAYPOINTS_NEH at DEMO_SPEED_KT from a hover)."""
+    """The demonstration flight (DEMO_WAYPOINTS_NEH at DEMO_SPEED_KT from a hover) on the
+    plant ``model`` ("generic", with ``vehicle``'s parameters, or "jsbsim": JSBSim's AH-1S
+    over flat ground at 0 m)."""
     ap_params = autopilot_params if autopilot_params is not None else AutopilotParams()
     wp = np.array(DEMO_WAYPOINTS_NEH)
     feeder = PathFeeder(
@@ -178,8 +276,16 @@ def fly_demo(
         period_s=1.0 / ap_params.slow_rate_hz,
     )
     leg = wp[1, :2] - wp[0, :2]
-    x0 = hover_state((wp[0, 0], wp[0, 1], -wp[0, 2]), math.atan2(leg[1], leg[0]), vehicle)
-    log = fly_open_air(x0, feeder_commands(feeder), DEMO_DURATION_S, ap_params, vehicle)
+    p0 = (wp[0, 0], wp[0, 1], -wp[0, 2])
+    heading = math.atan2(leg[1], leg[0])
+    if model == "generic":
+        x0 = hover_state(p0, heading, vehicle)
+        log = fly_open_air(x0, feeder_commands(feeder), DEMO_DURATION_S, ap_params, vehicle)
+    else:
+        start = start_plant(_VehicleChoice(model), 0.0, heading, p0, _flat_ground)
+        log = fly_open_air(
+            start.x0, feeder_commands(feeder), DEMO_DURATION_S, ap_params, plant=start.plant
+        )
     pts = np.column_stack([log["north_m"], log["east_m"]])
     log["cross_track_m"] = distance_to_polyline(pts, wp[:, :2])
     log["alt_err_m"] = log["h_m"] - log["h_cmd_m"]

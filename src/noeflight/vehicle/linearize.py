@@ -10,7 +10,12 @@ Two coordinate sets:
   states), A 19x19 and B 19x4. Its first 8 rows and columns are the classical rigid-body
   block [u v w p q r phi theta] whose entries compare directly with the data sheet's
   stability derivatives (psi and position are neutral).
-Central differences with step ``eps`` in every coordinate.
+Central differences with step ``eps`` in every coordinate (a scalar, or one step per
+coordinate).
+
+Any ``Plant`` (``vehicle/plant.py``) can be linearised: the functions take either the generic
+model's ``HelicopterParams`` (its compiled derivative function, as before) or a plant object,
+whose ``derivatives(x, stick)`` is differenced (JSBSim's AH-1S: ``vehicle/identify.py``).
 """
 
 from __future__ import annotations
@@ -36,27 +41,38 @@ RIGID_BODY = slice(0, 8)  # u v w p q r phi theta: the 8 rigid-body modes
 _N_EXTRA = N_STATE - I_AT  # rotor and actuator states after the rigid body
 
 
-def linearize(
-    params: HelicopterParams, x0, stick0, eps: float = FD_STEP
-) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) = d(dx/dt)/d(x, stick) in the raw state layout, by central differences."""
-    P = hp.pack(params)
+def derivative_function(plant):
+    """f(x, stick) -> dx/dt of a plant: the generic model's compiled function for its
+    ``HelicopterParams``, otherwise the plant's own ``derivatives``."""
+    if isinstance(plant, HelicopterParams):
+        P = hp.pack(plant)
+        return lambda x, u: derivatives_compiled(x, u, P)
+    return plant.derivatives
+
+
+def _steps(eps, n: int) -> np.ndarray:
+    e = np.broadcast_to(np.asarray(eps, dtype=float), (n,))
+    return np.array(e)
+
+
+def linearize(plant, x0, stick0, eps=FD_STEP) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) = d(dx/dt)/d(x, stick) in the raw state layout, by central differences.
+    ``plant``: HelicopterParams (the generic model) or any Plant; ``eps``: a scalar, or the
+    N_STATE state steps followed by the N_STICK stick steps."""
+    f = derivative_function(plant)
     x0 = np.asarray(x0, dtype=float)
     u0 = np.asarray(stick0, dtype=float)
+    h = _steps(eps, N_STATE + N_STICK)
     A = np.empty((N_STATE, N_STATE))
     B = np.empty((N_STATE, N_STICK))
     for j in range(N_STATE):
         d = np.zeros(N_STATE)
-        d[j] = eps
-        A[:, j] = (derivatives_compiled(x0 + d, u0, P) - derivatives_compiled(x0 - d, u0, P)) / (
-            2.0 * eps
-        )
+        d[j] = h[j]
+        A[:, j] = (f(x0 + d, u0) - f(x0 - d, u0)) / (2.0 * h[j])
     for j in range(N_STICK):
         d = np.zeros(N_STICK)
-        d[j] = eps
-        B[:, j] = (derivatives_compiled(x0, u0 + d, P) - derivatives_compiled(x0, u0 - d, P)) / (
-            2.0 * eps
-        )
+        d[j] = h[N_STATE + j]
+        B[:, j] = (f(x0, u0 + d) - f(x0, u0 - d)) / (2.0 * h[N_STATE + j])
     return A, B
 
 
@@ -88,10 +104,11 @@ def from_body(y) -> np.ndarray:
     return x
 
 
-def body_derivatives(P, y, stick) -> np.ndarray:
-    """dy/dt in flight-mechanics coordinates, from the plant's own derivative function."""
+def body_derivatives(f, y, stick) -> np.ndarray:
+    """dy/dt in flight-mechanics coordinates, from the plant's own derivative function
+    ``f(x, stick)`` (``derivative_function``)."""
     x = from_body(y)
-    xd = derivatives_compiled(x, stick, P)
+    xd = f(x, stick)
     R = quat_to_dcm(np.ascontiguousarray(x[SL_Q]))
     v_B = y[0:3]
     om = y[3:6]
@@ -112,27 +129,32 @@ def body_derivatives(P, y, stick) -> np.ndarray:
     return yd
 
 
-def linearize_body(
-    params: HelicopterParams, x0, stick0, eps: float = FD_STEP
-) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) in flight-mechanics coordinates (BODY_NAMES), by central differences."""
-    P = hp.pack(params)
+def linearize_body(plant, x0, stick0, eps=FD_STEP) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) in flight-mechanics coordinates (BODY_NAMES), by central differences.
+    ``plant``: HelicopterParams (the generic model) or any Plant; ``eps``: a scalar, or the
+    N_BODY coordinate steps followed by the N_STICK stick steps."""
+    f = derivative_function(plant)
     y0 = to_body(x0)
     u0 = np.asarray(stick0, dtype=float)
+    h = _steps(eps, N_BODY + N_STICK)
     A = np.empty((N_BODY, N_BODY))
     B = np.empty((N_BODY, N_STICK))
     for j in range(N_BODY):
         d = np.zeros(N_BODY)
-        d[j] = eps
-        A[:, j] = (body_derivatives(P, y0 + d, u0) - body_derivatives(P, y0 - d, u0)) / (2.0 * eps)
+        d[j] = h[j]
+        A[:, j] = (body_derivatives(f, y0 + d, u0) - body_derivatives(f, y0 - d, u0)) / (
+            2.0 * h[j]
+        )
     for j in range(N_STICK):
         d = np.zeros(N_STICK)
-        d[j] = eps
-        B[:, j] = (body_derivatives(P, y0, u0 + d) - body_derivatives(P, y0, u0 - d)) / (2.0 * eps)
+        d[j] = h[N_BODY + j]
+        B[:, j] = (body_derivatives(f, y0, u0 + d) - body_derivatives(f, y0, u0 - d)) / (
+            2.0 * h[N_BODY + j]
+        )
     return A, B
 
 
-def rigid_body_eigenvalues(params: HelicopterParams, x0, stick0) -> np.ndarray:
+def rigid_body_eigenvalues(params, x0, stick0) -> np.ndarray:
     """Eigenvalues of the 8x8 rigid-body block [u v w p q r phi theta] (sorted by real part).
 
     Without SCAS the rotor and actuator states do not feed back on the rigid body's

@@ -574,6 +574,10 @@ class Helicopter:
         self._x = rk4_step_compiled(self._x, _f64(stick), self._P, float(dt))
         return self._x
 
+    def derivatives(self, x, stick) -> np.ndarray:
+        """dx/dt at state x for the pilot's stick (pure; the ``Plant`` interface)."""
+        return derivatives_compiled(_f64(x), _f64(stick), self._P)
+
     def set_scas_reference(self, phi_ref_rad: float, theta_ref_rad: float) -> None:
         """Move the SCAS attitude-hold references (as JSBSim's theta/phi-trim inputs)."""
         P = self._P.copy()

@@ -215,7 +215,10 @@ def generic_helicopter() -> HelicopterParams:
     return HelicopterParams()
 
 
-VEHICLE_MODELS = {"generic": generic_helicopter}
+# The airframe each ``vehicle.model`` flies, for its size and mass (geometry.body_shape):
+# JSBSim's ah1s is the same AH-1S whose ah1s.xml the generic numbers come from. The plant
+# itself is chosen by vehicle/plant.py.
+VEHICLE_MODELS = {"generic": generic_helicopter, "jsbsim": generic_helicopter}
 
 
 # ---------------------------------------------------------------------------------------------
