@@ -372,7 +372,7 @@ def autopilot_model(ident: Identification, scas: bool = False) -> HelicopterPara
         actuator_min=tuple(float(v) for v in lo),
         actuator_max=tuple(float(v) for v in hi),
         Z_coll=G[2, COLL] / cg,
-        Y_tr=G[1, PED] / pg,
+        Y_tr=_side_force_per_tail_pitch(ident),
         L_lat=G[3, LAT] / ag,
         L_tr=G[3, PED] / pg,
         L_coll=G[3, COLL] / cg,
@@ -391,6 +391,17 @@ def autopilot_model(ident: Identification, scas: bool = False) -> HelicopterPara
     if scas:
         fields.update(_afcs_as_scas(ident))
     return replace(generic_helicopter(), **fields)
+
+
+def _side_force_per_tail_pitch(ident: Identification) -> float:
+    """The model's tail-rotor side force is Y_tr times the pitch (absolute), and with the
+    hover trim at zero cyclic it alone sets the model's hover bank, asin(-Y_tr th_tr / g).
+    Y_tr is taken from JSBSim's hover trim so that bank is JSBSim's: g sin(-phi) / th_tr
+    (3.4 m/s^2 per rad; the identified slope dY/dth_tr is 5.2, the data sheet's 5.20: the
+    difference is what JSBSim's rotor adds sideways at trim, which the model has no other
+    term for). Named simplification: the pedal's side-force sensitivity is the smaller one."""
+    g = generic_helicopter().g_mps2
+    return g * math.sin(-ident.hover.phi_rad) / ident.rigging.tr_ref_rad
 
 
 # JSBSim's AFCS gains (systems/afcs.xml, read from the model at identification time).

@@ -1,0 +1,207 @@
+"""JSBSim's AH-1S behind the Plant interface: frames, rigging, identification, flight.
+
+Reference numbers: /work/shared/reference/helicopter-data.md (the data sheet), obtained there
+independently by central differences on JSBSim 1.3.3's ah1s.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from noeflight.control.command import PathCommand
+from noeflight.frames import euler_to_quat, quat_to_euler
+from noeflight.sim.openair import fly_demo, fly_open_air
+from noeflight.vehicle import identify
+from noeflight.vehicle.jsbsim_plant import JSBSimOptions, JSBSimPlant
+from noeflight.vehicle.model import Helicopter
+from noeflight.vehicle.plant import Plant, start_plant
+from noeflight.vehicle.state import COLL, LAT, LONG, PED, SL_OMEGA, SL_P, SL_Q, SL_V, make_state
+
+
+@pytest.fixture(scope="module")
+def ident():
+    return identify.identification()
+
+
+def _flat(n, e):
+    return np.zeros_like(np.asarray(n, dtype=float))
+
+
+def test_both_plants_satisfy_the_protocol(ident):
+    assert isinstance(Helicopter(), Plant)
+    assert isinstance(JSBSimPlant(identification=ident), Plant)
+
+
+def test_state_written_is_the_state_read_back(ident):
+    """The one conversion place: a state written as JSBSim's initial condition reads back
+    (position, velocity in W, attitude, body rates) to rounding."""
+    plant = JSBSimPlant(identification=ident, ground_height=_flat)
+    q = euler_to_quat(0.1, -0.05, 2.0)
+    x = make_state(
+        p_W=(120.0, -340.0, -35.0),
+        v_W=(5.0, -3.0, 0.5),
+        q_WB=q,
+        omega_B=(0.02, -0.01, 0.03),
+        actuators=(0.1, -0.2, 0.55, 0.05),
+    )
+    plant.reset(x)
+    y = plant.x
+    np.testing.assert_allclose(y[SL_P], x[SL_P], atol=1e-6)
+    np.testing.assert_allclose(y[SL_V], x[SL_V], atol=1e-9)
+    np.testing.assert_allclose(quat_to_euler(y[SL_Q]), quat_to_euler(x[SL_Q]), atol=1e-9)
+    np.testing.assert_allclose(y[SL_OMEGA], x[SL_OMEGA], atol=1e-6)
+    # the actuators settled on the written positions (JSBSim's lag filters)
+    np.testing.assert_allclose(y[16:20], x[16:20], atol=1e-6)
+
+
+def test_rigging_gives_the_blade_angles_jsbsims_controls_compute(ident):
+    """Sticks mapped through the rigging: JSBSim's own rotor_control.xml turns the commands
+    into the blade angles the project's stick means (collective mixing taken out)."""
+    plant = JSBSimPlant(identification=ident, ground_height=_flat)
+    x = make_state(p_W=(0.0, 0.0, -30.0))
+    rig = plant.rigging
+    for stick in ([0.3, -0.4, 0.6, 0.2], [-0.5, 0.5, 0.45, -0.3]):
+        plant.settle(x, np.array(stick))
+        got = (
+            plant.property("propulsion/engine/collective-ctrl-rad"),
+            plant.property("propulsion/engine/longitudinal-ctrl-rad"),
+            plant.property("propulsion/engine/lateral-ctrl-rad"),
+            plant.property("propulsion/engine[1]/antitorque-ctrl-rad"),
+        )
+        np.testing.assert_allclose(got, rig.blade_angles(stick), atol=1e-7)
+    # by hand, from the data sheet's affine maps: collective 0.22 c + 0.14
+    assert rig.blade_angles([0, 0, 0.5, 0])[0] == pytest.approx(0.25)
+
+
+def test_identified_hover_matches_the_data_sheet(ident):
+    hover = ident.hover
+    assert hover.residual < 1e-6
+    # the hover trim is the project stick's zero cyclic and pedal (the rigging's references)
+    assert max(abs(hover.stick[LONG]), abs(hover.stick[LAT]), abs(hover.stick[PED])) < 1e-6
+    # data sheet: hover trim collective cmd ~0.575 (15.2 deg), theta ~-0.4 deg, phi ~-2.8 deg,
+    # tail rotor 0.144 rad; trim sticks elevator -0.156 (nonlinear sticks there), rudder 0.39
+    assert hover.stick[COLL] == pytest.approx(0.575, abs=0.01)
+    assert math.degrees(hover.theta_rad) == pytest.approx(-0.4, abs=0.3)
+    assert math.degrees(hover.phi_rad) == pytest.approx(-2.8, abs=0.3)
+    assert hover.blade_angles_rad[3] == pytest.approx(0.144, abs=0.003)
+    assert hover.jsbsim_commands[3] == pytest.approx(0.39, abs=0.01)
+
+
+def test_identified_eigenvalues_and_derivatives_match_the_data_sheet(ident):
+    ev = np.array([complex(*e) for e in ident.hover_eigenvalues])
+    ref = np.array(identify.reference_hover_eigenvalues())
+    for r in ref:  # each reference eigenvalue has an identified one near it
+        assert np.min(np.abs(ev - r)) < 0.1 + 0.02 * abs(r), (r, ev)
+    d = ident.derivatives
+    # data sheet columns hover / 20 / 40 kt
+    np.testing.assert_allclose(d["Lp"], (-12.31, -12.06, -12.25), rtol=0.03)
+    np.testing.assert_allclose(d["Mq"], (-2.227, -2.304, -2.432), rtol=0.03)
+    np.testing.assert_allclose(d["Zw"], (-0.321, -0.439, -0.664), rtol=0.05)
+    np.testing.assert_allclose(d["Nr"], (-0.308, -0.428, -0.638), rtol=0.05)
+    np.testing.assert_allclose(d["Zu"][1:], (-0.203, -0.155), rtol=0.05)
+    m = identify.autopilot_model(ident)
+    # hover control derivatives per rad of blade angle (data sheet table)
+    assert m.Z_coll == pytest.approx(-98.2, rel=0.03)
+    assert m.L_lat == pytest.approx(145.8, rel=0.03)
+    assert m.M_long == pytest.approx(-26.5, rel=0.03)
+    assert m.N_tr == pytest.approx(-9.89, rel=0.05)
+    assert m.N_coll == pytest.approx(11.3, rel=0.05)
+    # actuator lags (rotor_control.xml: c1 = 10 / 20 per s -> 0.1 s / 0.05 s)
+    np.testing.assert_allclose(m.actuator_lag_s, (0.05, 0.05, 0.1, 0.05), rtol=0.1)
+
+
+def test_identification_is_cached_and_read_back(ident):
+    again = identify._from_json(identify._to_json(ident))
+    assert again == ident
+    path = identify.cache_dir() / f"jsbsim-{ident.model_name}-{ident.key}.json"
+    assert path.is_file()
+
+
+def _hold(t, x):
+    """Hover over the origin at 15 m as the path feeder ends a route: the speed towards the
+    point is its distance / 4 s (PathFeederParams.stop_time_s)."""
+    d = math.hypot(x[0], x[1])
+    return PathCommand(end_ne=(0.0, 0.0), speed_mps=d / 4.0, gamma_rad=0.0, r_zd_m=-15.0)
+
+
+def test_hover_and_a_short_leg_on_jsbsim_in_under_a_minute():
+    """CI: 30 s of hover, then a 100 m leg at 15 kt, with the same autopilot as the generic
+    model flies, on the JSBSim plant identified above."""
+    wall0 = time.perf_counter()
+    start = start_plant(_Vehicle(), 0.0, 0.0, (0.0, 0.0, -15.0), _flat)
+    log = fly_open_air(start.x0, _hold, 30.0, plant=start.plant)
+    drift = np.hypot(log["north_m"], log["east_m"])
+    # the model's hover is level in pitch, JSBSim's 0.37 deg nose down: a 0.06 m/s^2 bias
+    # that the hold's two lags (tau_v 1.5 s, 4 s) turn into ~0.4 m
+    assert drift.max() < 1.0
+    assert np.max(np.abs(log["h_m"] - 15.0)) < 0.5
+    assert np.max(np.abs(log["phi_deg"])) < 6.0
+    x_end = start.plant.x
+    leg = PathCommand(end_ne=(100.0, 0.0), speed_mps=7.7, gamma_rad=0.0, r_zd_m=-15.0)
+    start.plant.reset(x_end)
+    log2 = fly_open_air(x_end, lambda t, x: leg, 25.0, plant=start.plant)
+    assert log2["north_m"][-1] > 80.0  # most of the leg flown in 25 s at 7.7 m/s
+    assert np.max(np.abs(log2["east_m"])) < 3.0
+    assert np.max(np.abs(log2["h_m"] - 15.0)) < 1.0
+    assert time.perf_counter() - wall0 < 60.0
+
+
+def test_same_start_same_flight_bit_for_bit():
+    runs = []
+    for _ in range(2):
+        start = start_plant(_Vehicle(), 5.0, 0.3, (10.0, 20.0, -12.0), _flat)
+        cmd = PathCommand(end_ne=(80.0, 50.0), speed_mps=5.0, gamma_rad=0.0, r_zd_m=-12.0)
+        log = fly_open_air(start.x0, lambda t, x, c=cmd: c, 4.0, plant=start.plant)
+        runs.append(np.column_stack([log[c] for c in ("north_m", "east_m", "h_m", "phi_deg")]))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_ground_height_is_written_every_step(ident):
+    """The world's ground under the aircraft becomes JSBSim's terrain elevation."""
+
+    def slope(n, e):
+        return 0.05 * np.asarray(n, dtype=float) + 2.0
+
+    plant = JSBSimPlant(identification=ident, ground_height=slope)
+    x = plant.start(10.0, 0.0, (0.0, 0.0, -30.0))
+    stick = x[16:20].copy()
+    for _ in range(50):
+        x = plant.step(stick, 0.01)
+    terrain_m = plant.property("position/terrain-elevation-asl-ft") * 0.3048
+    # written before the last JSBSim step, from the position then (<= 0.06 m earlier)
+    assert terrain_m == pytest.approx(slope(x[0], 0.0), abs=0.01)
+    agl_m = plant.property("position/h-agl-ft") * 0.3048
+    assert agl_m == pytest.approx(-x[2] - terrain_m, abs=0.01)
+
+
+def test_jsbsim_scas_key_flies_the_hover():
+    start = start_plant(_Vehicle(jsbsim_scas=True), 0.0, 0.0, (0.0, 0.0, -15.0), _flat)
+    assert start.model.scas_enabled
+    assert start.plant.property("ap/afcs/pitch-channel-active-norm") == 1.0
+    log = fly_open_air(start.x0, _hold, 15.0, plant=start.plant)
+    # measured 1.0 m (east): the AFCS clips each term, the model's SCAS their sum
+    assert np.max(np.hypot(log["north_m"], log["east_m"])) < 1.5
+    assert np.max(np.abs(log["h_m"] - 15.0)) < 0.5
+
+
+@pytest.mark.slow
+def test_open_air_demo_on_jsbsim():
+    log, _ = fly_demo(model="jsbsim")
+    assert np.sqrt(np.mean(log["cross_track_m"] ** 2)) < 1.5
+    assert np.nanmax(np.abs(log["alt_err_m"])) < 1.0
+    assert np.max(np.abs(log["phi_deg"])) < 30.0
+
+
+class _Vehicle:
+    model = "jsbsim"
+
+    def __init__(self, jsbsim_scas: bool = False):
+        self.jsbsim_scas = jsbsim_scas
+
+
+def test_options_default_off():
+    assert JSBSimOptions().scas is False
