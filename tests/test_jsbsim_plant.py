@@ -16,6 +16,7 @@ from noeflight.control.command import PathCommand
 from noeflight.frames import euler_to_quat, quat_to_euler
 from noeflight.sim.openair import fly_demo, fly_open_air
 from noeflight.vehicle import identify
+from noeflight.vehicle.describe import REFERENCE_HOVER_EIGENVALUES
 from noeflight.vehicle.jsbsim_plant import JSBSimOptions, JSBSimPlant
 from noeflight.vehicle.model import Helicopter
 from noeflight.vehicle.plant import Plant, start_plant
@@ -93,7 +94,7 @@ def test_identified_hover_matches_the_data_sheet(ident):
 
 def test_identified_eigenvalues_and_derivatives_match_the_data_sheet(ident):
     ev = np.array([complex(*e) for e in ident.hover_eigenvalues])
-    ref = np.array(identify.reference_hover_eigenvalues())
+    ref = np.array(REFERENCE_HOVER_EIGENVALUES)
     for r in ref:  # each reference eigenvalue has an identified one near it
         assert np.min(np.abs(ev - r)) < 0.1 + 0.02 * abs(r), (r, ev)
     d = ident.derivatives

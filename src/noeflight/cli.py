@@ -229,16 +229,50 @@ def openair(
         "noe-out"
     )
     / "openair",
+    plant: Annotated[
+        str, typer.Option("--plant", help="The plant flown: generic or jsbsim.")
+    ] = "generic",
 ) -> None:
     """Fly the autopilot's open-air demonstration (no obstacles, no guidance).
 
     From hover: a 15 kt path with 90-degree corners and a 10 m climb, then a hover. Writes its
-    time history (one row per slow-loop step) as openair.parquet.
+    time history (one row per slow-loop step) as openair.parquet and prints its tracking.
     """
+    from noeflight.scenario.errors import ScenarioError
     from noeflight.sim.openair import run_open_air_demo
+    from noeflight.vehicle.plant import PLANT_MODELS
 
-    path = run_open_air_demo(out)
-    typer.echo(f"open-air demonstration flown; time history in {path}")
+    if plant not in PLANT_MODELS:
+        raise ScenarioError([f"--plant: {plant!r} is not a plant ({', '.join(PLANT_MODELS)})"])
+    path = run_open_air_demo(out, model=plant)
+    typer.echo(f"open-air demonstration flown on {plant}; time history in {path}")
+
+
+@app.command()
+def plant(
+    name: Annotated[str, typer.Argument(help="The plant: generic or jsbsim.")],
+    scas: Annotated[
+        bool, typer.Option("--scas", help="Also the hover eigenvalues with the model's SCAS.")
+    ] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead.")] = False,
+) -> None:
+    """Print a plant's identified trim, derivatives and hover eigenvalues (0, 20, 40 kt).
+
+    Both plants are linearised the same way; JSBSim's from its own model (cached on disk).
+    """
+    from noeflight.scenario.errors import ScenarioError
+    from noeflight.vehicle.describe import as_dict, describe, render
+    from noeflight.vehicle.plant import PLANT_MODELS
+
+    if name not in PLANT_MODELS:
+        raise ScenarioError([f"plant: {name!r} is not a plant (one of {', '.join(PLANT_MODELS)})"])
+    d = describe(name, scas=scas)
+    if json_out:
+        import json
+
+        typer.echo(json.dumps(as_dict(d), indent=1))
+    else:
+        typer.echo(render(d), nl=False)
 
 
 @app.command()

@@ -292,12 +292,67 @@ def fly_demo(
     return log, feeder
 
 
-def run_open_air_demo(out_dir: Path) -> Path:
-    """Fly the demonstration path and write its time history to ``out_dir/openair.parquet``
-    (one row per slow-loop step; units in the column names). Returns the file's path."""
+def _start(model: str, p_W, heading_rad: float):
+    return start_plant(_VehicleChoice(model), 0.0, heading_rad, p_W, _flat_ground)
+
+
+def fly_hover_turn(model: str = "generic", duration_s: float = 20.0) -> dict[str, np.ndarray]:
+    """A 180 deg hover-turn at 10 m over (20, 30) on plant ``model``: the heading commanded
+    to pi, approached at the autopilot's hover-turn rate; position held as the path feeder
+    ends a route (speed towards the point = its distance / stop_time_s)."""
+    p0 = (20.0, 30.0, -10.0)
+    stop = PathFeederParams().stop_time_s
+
+    def cmd(t, x):
+        d = math.hypot(x[0] - p0[0], x[1] - p0[1])
+        return PathCommand(
+            end_ne=(p0[0], p0[1]), speed_mps=d / stop, gamma_rad=0.0, r_zd_m=p0[2],
+            heading_rad=math.pi,
+        )  # fmt: skip
+
+    if model == "generic":
+        return fly_open_air(hover_state(p0, 0.0), cmd, duration_s)
+    start = _start(model, p0, 0.0)
+    return fly_open_air(start.x0, cmd, duration_s, plant=start.plant)
+
+
+def tracking_figures(model: str = "generic") -> dict[str, float]:
+    """The open-air figures of plant ``model``: the demonstration path's cross-track RMS on
+    the straight legs (> 40 m from a corner, past the first 40 m, above 5 m/s) and max, the
+    largest altitude error, the largest bank, the hover error at the end; the 180 deg
+    hover-turn's heading error after 20 s and its drift."""
+    log, _ = fly_demo(model=model)
+    n, e = log["north_m"], log["east_m"]
+    wp = np.array(DEMO_WAYPOINTS_NEH)
+    corners = wp[1:-1, :2]
+    d_corner = np.min(np.hypot(n[:, None] - corners[:, 0], e[:, None] - corners[:, 1]), axis=1)
+    flown = np.hypot(n - wp[0, 0], e - wp[0, 1]) > 40.0
+    straight = (d_corner > 40.0) & (log["t_s"] > 5.0) & flown & (log["speed_mps"] > 5.0)
+    xt = log["cross_track_m"]
+    turn = fly_hover_turn(model)
+    err = (np.radians(turn["psi_deg"][-1]) - math.pi + math.pi) % (2 * math.pi) - math.pi
+    return {
+        "cross_track_rms_straight_m": float(math.sqrt(np.mean(xt[straight] ** 2))),
+        "cross_track_max_m": float(np.max(xt)),
+        "alt_err_max_m": float(np.max(np.abs(log["alt_err_m"]))),
+        "alt_err_rms_m": float(math.sqrt(np.mean(log["alt_err_m"] ** 2))),
+        "max_bank_deg": float(np.max(np.abs(log["phi_deg"]))),
+        "end_hover_error_m": float(math.hypot(n[-1] - wp[-1, 0], e[-1] - wp[-1, 1])),
+        "hover_turn_heading_error_deg": float(abs(math.degrees(err))),
+        "hover_turn_drift_m": float(
+            np.max(np.hypot(turn["north_m"] - 20.0, turn["east_m"] - 30.0))
+        ),
+        "hover_turn_alt_err_max_m": float(np.max(np.abs(turn["h_m"] - 10.0))),
+    }
+
+
+def run_open_air_demo(out_dir: Path, model: str = "generic") -> Path:
+    """Fly the demonstration path on plant ``model`` and write its time history to
+    ``out_dir/openair.parquet`` (one row per slow-loop step; units in the column names).
+    Returns the file's path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    log, _ = fly_demo()
+    log, _ = fly_demo(model=model)
     path = out_dir / "openair.parquet"
     pq.write_table(pa.table(log), path)
     return path

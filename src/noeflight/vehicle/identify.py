@@ -49,9 +49,9 @@ from pathlib import Path
 import numpy as np
 
 from noeflight.frames import euler_to_quat
-from noeflight.units import DEG_TO_RAD, FT_TO_M, KT_TO_MPS
+from noeflight.units import FT_TO_M, KT_TO_MPS
 from noeflight.vehicle import jsbsim_plant as jp
-from noeflight.vehicle.linearize import BODY_NAMES, N_BODY, RIGID_BODY, linearize_body
+from noeflight.vehicle.linearize import BODY_NAMES, RIGID_BODY, linearize_body
 from noeflight.vehicle.params import DERIVATIVE_NAMES, HelicopterParams, generic_helicopter
 from noeflight.vehicle.state import COLL, LAT, LONG, N_STICK, PED, make_state
 
@@ -452,14 +452,7 @@ def _afcs_as_scas(ident: Identification) -> dict:
     )
 
 
-def reference_hover_eigenvalues() -> tuple[complex, ...]:
-    """The data sheet's AH-1S hover eigenvalues (helicopter-data.md, 'a check')."""
-    return (-11.9, -2.69, 0.044 + 0.401j, 0.044 - 0.401j, -0.027 + 0.358j, -0.027 - 0.358j)
-    + (-0.29, -0.32)
-
-
 __all__ = [
-    "DEG_TO_RAD",
     "IDENT_VERSION",
     "Identification",
     "IdentificationError",
@@ -471,5 +464,4 @@ __all__ = [
     "identification",
     "run_identification",
     "trim",
-    "N_BODY",
 ]

@@ -38,7 +38,6 @@ main rotor's thrust per mass (``propulsion/engine/thrust-lbs``).
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, replace
 
@@ -350,12 +349,15 @@ class JSBSimPlant:
         f = self._fdm
         g = f.get_property_value
         rig = self.rigging
-        act = rig.stick_of_blade_angles(
-            g("propulsion/engine/collective-ctrl-rad"),
-            g("propulsion/engine/longitudinal-ctrl-rad"),
-            g("propulsion/engine/lateral-ctrl-rad"),
-            g("propulsion/engine[1]/antitorque-ctrl-rad"),
-        ) / self._act_scale
+        act = (
+            rig.stick_of_blade_angles(
+                g("propulsion/engine/collective-ctrl-rad"),
+                g("propulsion/engine/longitudinal-ctrl-rad"),
+                g("propulsion/engine/lateral-ctrl-rad"),
+                g("propulsion/engine[1]/antitorque-ctrl-rad"),
+            )
+            / self._act_scale
+        )
         mass_kg = g("inertia/mass-slugs") * SLUG_TO_KG
         return make_state(
             p_W=(
@@ -368,7 +370,9 @@ class JSBSimPlant:
                 g("velocities/v-east-fps") * FT_TO_M,
                 g("velocities/v-down-fps") * FT_TO_M,
             ),
-            q_WB=euler_to_quat(g("attitude/phi-rad"), g("attitude/theta-rad"), g("attitude/psi-rad")),
+            q_WB=euler_to_quat(
+                g("attitude/phi-rad"), g("attitude/theta-rad"), g("attitude/psi-rad")
+            ),
             omega_B=(
                 g("velocities/p-rad_sec"),
                 g("velocities/q-rad_sec"),

@@ -142,9 +142,7 @@ def linearize_body(plant, x0, stick0, eps=FD_STEP) -> tuple[np.ndarray, np.ndarr
     for j in range(N_BODY):
         d = np.zeros(N_BODY)
         d[j] = h[j]
-        A[:, j] = (body_derivatives(f, y0 + d, u0) - body_derivatives(f, y0 - d, u0)) / (
-            2.0 * h[j]
-        )
+        A[:, j] = (body_derivatives(f, y0 + d, u0) - body_derivatives(f, y0 - d, u0)) / (2.0 * h[j])
     for j in range(N_STICK):
         d = np.zeros(N_STICK)
         d[j] = h[N_BODY + j]
