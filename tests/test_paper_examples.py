@@ -2,7 +2,9 @@
 its own log: where the track passes, when the deviation begins, which events happen in what
 order. Geometry of each scene: the comments of src/noeflight/scenario/builtin/fig*.toml.
 
-One flight per scenario, shared by its assertions (fig7's also by fig9's comparison).
+One flight per scenario and plant, shared by its assertions (fig7's also by fig9's
+comparison). Every example is flown on both plants (``vehicle.model``): the generic model and
+JSBSim's AH-1S, with the same guidance and autopilot, judged by the same assertions.
 """
 
 import numpy as np
@@ -42,10 +44,13 @@ def flights():
     return {}
 
 
-def _get(flights, name):
-    if name not in flights:
-        flights[name] = fly(load_scenario(name))
-    return flights[name]
+PLANTS = ("generic", "jsbsim")
+
+
+def _get(flights, name, model):
+    if (name, model) not in flights:
+        flights[name, model] = fly(load_scenario(name, [("vehicle.model", model)]))
+    return flights[name, model]
 
 
 def _distance_to_polyline(p_ne, waypoints):
@@ -61,11 +66,12 @@ def _distance_to_polyline(p_ne, waypoints):
 
 
 @pytest.mark.slow
-def test_fig6_keeps_near_the_route_and_deviates_around_every_tree_in_its_way(flights):
+@pytest.mark.parametrize("model", PLANTS)
+def test_fig6_keeps_near_the_route_and_deviates_around_every_tree_in_its_way(flights, model):
     # Sec. IV: "the helicopter flies in proximity to the nominal trajectory and ... deviates
     # from it to avoid all the obstacles, which consist only of trees in this example."
-    sc = load_scenario("fig6")
-    r = _get(flights, "fig6")
+    sc = load_scenario("fig6", [("vehicle.model", model)])
+    r = _get(flights, "fig6", model)
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"] and s["min_clearance_m"] > 0.0
     # Deviates *around*: no contour flight (climbing over a tree is not going around it).
@@ -93,8 +99,9 @@ def test_fig6_keeps_near_the_route_and_deviates_around_every_tree_in_its_way(fli
 
 
 @pytest.mark.slow
-def test_fig7_passes_the_two_trees_on_its_right_and_goes_through_the_opening(flights):
-    r = _get(flights, "fig7")
+@pytest.mark.parametrize("model", PLANTS)
+def test_fig7_passes_the_two_trees_on_its_right_and_goes_through_the_opening(flights, model):
+    r = _get(flights, "fig7", model)
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"]
     n, e = r.column("north_m"), r.column("east_m")
@@ -113,8 +120,9 @@ def test_fig7_passes_the_two_trees_on_its_right_and_goes_through_the_opening(fli
 
 
 @pytest.mark.slow
-def test_fig8_goes_around_the_whole_group_early(flights):
-    r = _get(flights, "fig8")
+@pytest.mark.parametrize("model", PLANTS)
+def test_fig8_goes_around_the_whole_group_early(flights, model):
+    r = _get(flights, "fig8", model)
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"]
     t_dev, n_dev = _first_deviation(r)
@@ -128,9 +136,10 @@ def test_fig8_goes_around_the_whole_group_early(flights):
 
 
 @pytest.mark.slow
-def test_fig9_enters_like_fig7_finds_the_dead_end_late_and_climbs_over(flights):
-    r = _get(flights, "fig9")
-    r7 = _get(flights, "fig7")
+@pytest.mark.parametrize("model", PLANTS)
+def test_fig9_enters_like_fig7_finds_the_dead_end_late_and_climbs_over(flights, model):
+    r = _get(flights, "fig9", model)
+    r7 = _get(flights, "fig7", model)
     s = r.summary
     assert s["outcome"] == "reached" and not s["collided"]
     kinds = _kinds(r)
