@@ -143,7 +143,6 @@ def test_hover_and_a_short_leg_on_jsbsim_in_under_a_minute():
     assert np.max(np.abs(log["phi_deg"])) < 6.0
     x_end = start.plant.x
     leg = PathCommand(end_ne=(100.0, 0.0), speed_mps=7.7, gamma_rad=0.0, r_zd_m=-15.0)
-    start.plant.reset(x_end)
     log2 = fly_open_air(x_end, lambda t, x: leg, 25.0, plant=start.plant)
     assert log2["north_m"][-1] > 80.0  # most of the leg flown in 25 s at 7.7 m/s
     assert np.max(np.abs(log2["east_m"])) < 3.0
@@ -206,3 +205,37 @@ class _Vehicle:
 
 def test_options_default_off():
     assert JSBSimOptions().scas is False
+
+
+def test_scenario_keys_choose_the_plant_and_refuse_nonsense():
+    from noeflight.scenario import ScenarioError
+    from noeflight.scenario.load import load_scenario
+
+    sc = load_scenario("fig6", ["vehicle.model=jsbsim", "vehicle.jsbsim_scas=true"])
+    assert sc.vehicle.model == "jsbsim" and sc.vehicle.jsbsim_scas
+    assert load_scenario("fig6").vehicle.model == "generic"  # the default keeps its name
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("fig6", ["vehicle.model=xplane"])
+    assert "vehicle.model" in str(info.value)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("fig6", ["vehicle.jsbsim_scas=true"])
+    assert "jsbsim_scas" in str(info.value)
+
+
+@pytest.mark.parametrize("speed_kt", [0.0, 20.0, 40.0])
+def test_the_frozen_trim_holds_when_flown(ident, speed_kt):
+    """The trim found on JSBSim's frozen accelerations is a trim of the flying JSBSim: held
+    open loop for 1 s (the hover is unstable, its slowest divergence ~0.04/s), the velocity
+    and attitude hardly move, and the rotor stays at governed rpm. Vertically the rotor's
+    rpm sags after the airborne start (the governor's integral gain is 0.0012 per rpm s:
+    ~322 -> 320 rpm, 1 % of thrust; measured 0.098 m/s of sink in the hover's 1 s)."""
+    plant = JSBSimPlant(identification=ident, ground_height=_flat)
+    x0 = plant.start(speed_kt * 0.514444, 0.0, (0.0, 0.0, -30.48))
+    stick = x0[16:20].copy()
+    for _ in range(100):
+        x = plant.step(stick, 0.01)
+    assert np.max(np.abs(x[SL_V][:2] - x0[SL_V][:2])) < 0.05
+    assert abs(x[SL_V][2] - x0[SL_V][2]) < 0.15
+    att = np.degrees(quat_to_euler(x[SL_Q]) - quat_to_euler(x0[SL_Q]))
+    assert np.max(np.abs(att)) < 0.3
+    assert plant.rotor_rpm == pytest.approx(324.0, abs=3.0)

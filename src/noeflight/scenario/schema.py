@@ -18,6 +18,7 @@ checks for those fields are listed in ``SENSOR_CHECKS`` etc. below.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import types
 import typing
@@ -228,6 +229,19 @@ class Vehicle(_Model):
     model: Literal["generic", "jsbsim"] = "generic"
     # JSBSim's own AFCS as the SCAS (pitch and roll channels); only with model = "jsbsim".
     jsbsim_scas: bool = False
+
+    @model_validator(mode="after")
+    def _plant_available(self) -> Vehicle:
+        problems = _Problems()
+        if self.model == "jsbsim" and importlib.util.find_spec("jsbsim") is None:
+            problems.add(
+                ("model",),
+                'needs the optional JSBSim plant: pip install "noeflight[jsbsim]"',
+            )
+        if self.jsbsim_scas and self.model != "jsbsim":
+            problems.add(("jsbsim_scas",), 'applies only with vehicle.model = "jsbsim"')
+        problems.raise_if_any("Vehicle")
+        return self
 
 
 # ---------------------------------------------------------------------------------------------

@@ -84,8 +84,8 @@ def fly_open_air(
     """Fly autopilot + plant from state x0 for duration_s; ``commands(t_s, x)`` is called at
     every slow-loop step. Returns the time history (columns ``COLUMNS``).
 
-    ``plant``: any Plant (vehicle/plant.py), already in state x0, its ``params`` the model
-    the autopilot inverts; None: the generic model of ``vehicle``. The flown specific force
+    ``plant``: any Plant (vehicle/plant.py), reset to x0 here, its ``params`` the model the
+    autopilot inverts; None: the generic model of ``vehicle``. The flown specific force
     is the generic model's derivative, or a central difference of the plant's velocity."""
     if plant is not None:
         return _fly_plant(plant, x0, commands, duration_s, autopilot_params)
@@ -192,6 +192,7 @@ def _fly_plant(plant, x0, commands, duration_s, autopilot_params) -> dict[str, n
     differences over one base step either side of the row."""
     vehicle = plant.params
     ap = Autopilot(autopilot_params, vehicle, base_rate_hz=1.0 / BASE_DT_S)
+    plant.reset(x0)
     x = plant.x
     ap.reset(x)
     period = round(1.0 / (BASE_DT_S * ap.params.slow_rate_hz))

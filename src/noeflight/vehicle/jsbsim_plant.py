@@ -462,7 +462,9 @@ class JSBSimPlant:
         rigid body from JSBSim's accelerations; the actuators as first-order lags towards the
         stick (the identified time constants); a1, b1 follow the cyclic actuators (closed-form
         flapping); a_T's rate is not evaluated (0: JSBSim's inflow is solved each frame).
-        The plant's flight state is restored afterwards."""
+        After a flight has started, the flight state is written back and the actuators
+        settled again, but JSBSim's inner states (governor, filters) are not those of an
+        undisturbed flight: evaluate derivatives before or after a flight, not within one."""
         x = np.asarray(x, dtype=float)
         saved_x, saved_stick = self._x.copy(), self._stick.copy()
         act = x[I_ACT : I_ACT + 4]
