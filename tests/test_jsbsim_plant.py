@@ -130,8 +130,8 @@ def _hold(t, x):
 
 
 def test_hover_and_a_short_leg_on_jsbsim_in_under_a_minute():
-    """CI: 30 s of hover, then a 100 m leg at 15 kt, with the same autopilot as the generic
-    model flies, on the JSBSim plant identified above."""
+    """CI: 30 s of hover, then a 20 s leg north at 15 kt (towards a point 1 km away), with
+    the same autopilot as the generic model flies, on the JSBSim plant identified above."""
     wall0 = time.perf_counter()
     start = start_plant(_Vehicle(), 0.0, 0.0, (0.0, 0.0, -15.0), _flat)
     log = fly_open_air(start.x0, _hold, 30.0, plant=start.plant)
@@ -142,10 +142,11 @@ def test_hover_and_a_short_leg_on_jsbsim_in_under_a_minute():
     assert np.max(np.abs(log["h_m"] - 15.0)) < 0.5
     assert np.max(np.abs(log["phi_deg"])) < 6.0
     x_end = start.plant.x
-    leg = PathCommand(end_ne=(100.0, 0.0), speed_mps=7.7, gamma_rad=0.0, r_zd_m=-15.0)
-    log2 = fly_open_air(x_end, lambda t, x: leg, 25.0, plant=start.plant)
-    assert log2["north_m"][-1] > 80.0  # most of the leg flown in 25 s at 7.7 m/s
-    assert np.max(np.abs(log2["east_m"])) < 3.0
+    leg = PathCommand(end_ne=(1000.0, 0.0), speed_mps=7.7, gamma_rad=0.0, r_zd_m=-15.0)
+    log2 = fly_open_air(x_end, lambda t, x: leg, 20.0, plant=start.plant)
+    assert log2["north_m"][-1] > 110.0  # 20 s at up to 7.7 m/s from hover
+    assert log2["speed_mps"][-1] == pytest.approx(7.7, abs=0.3)
+    assert np.max(np.abs(log2["east_m"])) < 1.0  # the track stays on the line
     assert np.max(np.abs(log2["h_m"] - 15.0)) < 1.0
     assert time.perf_counter() - wall0 < 60.0
 
@@ -239,3 +240,20 @@ def test_the_frozen_trim_holds_when_flown(ident, speed_kt):
     att = np.degrees(quat_to_euler(x[SL_Q]) - quat_to_euler(x0[SL_Q]))
     assert np.max(np.abs(att)) < 0.3
     assert plant.rotor_rpm == pytest.approx(324.0, abs=5.0)  # measured 320.1 rpm at hover
+
+
+def test_the_identified_model_trims_where_jsbsim_does(ident):
+    """The autopilot's model, trimmed by the generic trim routine, sits near JSBSim's own
+    trims at 20 and 40 kt (collective, cyclic, pedal within a few hundredths of travel;
+    attitude within 0.5 deg): the derivative tables, Lu and Nu included, carry the trim
+    changes with speed. (A finite Lock number: the generic trim integrates the flapping.)"""
+    from dataclasses import replace
+
+    from noeflight.vehicle.trim import trim
+
+    m = replace(identify.autopilot_model(ident), lock_number=1e6)
+    for tp in ident.trims[1:]:
+        tr = trim(m, tp.speed_kt * 0.514444)
+        np.testing.assert_allclose(tr.actuators, tp.stick, atol=0.06)
+        assert math.degrees(abs(tr.phi_rad - tp.phi_rad)) < 0.5
+        assert math.degrees(abs(tr.theta_rad - tp.theta_rad)) < 0.5

@@ -16,8 +16,11 @@ typed in:
    stick rigging (``Rigging``): the project's hover stick is zero cyclic and pedal;
 3. derivatives: ``linearize.linearize_body`` on the plant (central differences, steps
    ``FD_STEPS``) around the trims at ``SPEEDS_KT`` = 0, 20, 40 kt: force rows per unit mass,
-   moment rows per unit inertia (angular accelerations), as the data sheet tabulates them;
-   the control derivatives at hover are the columns of the actuator states;
+   moment rows per unit inertia (angular accelerations), as the data sheet tabulates them,
+   and Lu, Nu (not on the data sheet; without them the model's trim at 40 kt misses
+   JSBSim's lateral cyclic by 0.08 and its pedal by 0.2 of travel, and the open-air demo's
+   straight-leg cross-track RMS was 0.81 m instead of 0.11 m); the control derivatives at
+   hover are the columns of the actuator states;
 4. the autopilot's model: the generic ``HelicopterParams`` with every identified number put
    in (mass and inertia from JSBSim's mass balance, rigging, lags, control derivatives,
    derivative tables); FGRotor's flapping is closed form, so the flapping lag is zero.

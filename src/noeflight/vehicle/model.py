@@ -48,6 +48,7 @@ from noeflight.vehicle import params as hp
 from noeflight.vehicle.params import (
     D_LP,
     D_LQ,
+    D_LU,
     D_LV,
     D_MP,
     D_MQ,
@@ -55,6 +56,7 @@ from noeflight.vehicle.params import (
     D_MW,
     D_NP,
     D_NR,
+    D_NU,
     D_NV,
     D_XU,
     D_XW,
@@ -230,6 +232,9 @@ def aero_accelerations(P, u, v, w, p, q, r):
     L = _coef(P, D_LV, i, wt) * v + _coef(P, D_LP, i, wt) * p + _coef(P, D_LQ, i, wt) * q
     M = m_part + _coef(P, D_MW, i, wt) * w + _coef(P, D_MQ, i, wt) * q + _coef(P, D_MP, i, wt) * p
     N = _coef(P, D_NV, i, wt) * v + _coef(P, D_NP, i, wt) * p + _coef(P, D_NR, i, wt) * r
+    # Lu, Nu (zero on the data sheet: params.py), added last so that zero adds nothing
+    L += sgn * _integral(P, D_LU, au, 0.0)
+    N += sgn * _integral(P, D_NU, au, 0.0)
     return fx, fy, fz, L, M, N
 
 

@@ -28,6 +28,7 @@ IN_TO_M = 0.0254
 DERIVATIVE_NAMES = (
     "Xu", "Xw", "Zu", "Zw", "Mu", "Mw", "Mq", "Mp",
     "Yv", "Lv", "Lp", "Lq", "Nv", "Np", "Nr",
+    "Lu", "Nu",
 )  # fmt: skip
 
 
@@ -112,6 +113,11 @@ class HelicopterParams:
     Nv: tuple[float, ...] = (0.034, 0.066, 0.108)
     Np: tuple[float, ...] = (0.050, 0.056, 0.079)
     Nr: tuple[float, ...] = (-0.308, -0.428, -0.638)
+    # Roll and yaw moments with forward speed (the trim's lateral cyclic and pedal change
+    # with speed): not on the data sheet, so zero for the generic model; identified for
+    # JSBSim's AH-1S (vehicle/identify.py). Integrated over u like Mu (odd in u).
+    Lu: tuple[float, ...] = (0.0, 0.0, 0.0)
+    Nu: tuple[float, ...] = (0.0, 0.0, 0.0)
     # Beyond the last speed Zu fades linearly to zero over this span (chosen): held at -0.155
     # it would keep adding lift without bound (the aircraft would float without thrust by
     # ~120 kt); a fade keeps Z smooth (C1) through 40 kt so the linearisation there is clean.
@@ -273,6 +279,7 @@ N_DERIV = len(DERIVATIVE_NAMES)
 # Row indices into the table block (D_XU = 0, ...), for the compiled code.
 D_XU, D_XW, D_ZU, D_ZW, D_MU, D_MW, D_MQ, D_MP = range(8)
 D_YV, D_LV, D_LP, D_LQ, D_NV, D_NP, D_NR = range(8, 15)
+D_LU, D_NU = range(15, 17)
 
 
 @lru_cache(maxsize=64)
