@@ -257,3 +257,15 @@ def test_the_identified_model_trims_where_jsbsim_does(ident):
         np.testing.assert_allclose(tr.actuators, tp.stick, atol=0.06)
         assert math.degrees(abs(tr.phi_rad - tp.phi_rad)) < 0.5
         assert math.degrees(abs(tr.theta_rad - tp.theta_rad)) < 0.5
+
+
+def test_closed_loop_on_jsbsim_same_seed_same_flight():
+    """The whole loop (sensor, database, guidance, autopilot, JSBSim) twice: the same log."""
+    from noeflight.scenario.load import load_scenario
+    from noeflight.sim.loop import fly
+
+    sc = load_scenario("fig7", ["vehicle.model=jsbsim", "flight.max_time_s=12"])
+    a, b = fly(sc), fly(sc)
+    assert a.summary["outcome"] == "timeout"
+    for c in ("north_m", "east_m", "h_m", "phi_deg", "stick_long"):
+        assert np.array_equal(a.column(c), b.column(c)), c
