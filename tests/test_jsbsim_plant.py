@@ -136,9 +136,7 @@ def test_hover_and_a_short_leg_on_jsbsim_in_under_a_minute():
     start = start_plant(_Vehicle(), 0.0, 0.0, (0.0, 0.0, -15.0), _flat)
     log = fly_open_air(start.x0, _hold, 30.0, plant=start.plant)
     drift = np.hypot(log["north_m"], log["east_m"])
-    # the model's hover is level in pitch, JSBSim's 0.37 deg nose down: a 0.06 m/s^2 bias
-    # that the hold's two lags (tau_v 1.5 s, 4 s) turn into ~0.4 m
-    assert drift.max() < 1.0
+    assert drift.max() < 0.5
     assert np.max(np.abs(log["h_m"] - 15.0)) < 0.5
     assert np.max(np.abs(log["phi_deg"])) < 6.0
     x_end = start.plant.x
@@ -245,18 +243,19 @@ def test_the_frozen_trim_holds_when_flown(ident, speed_kt):
 def test_the_identified_model_trims_where_jsbsim_does(ident):
     """The autopilot's model, trimmed by the generic trim routine, sits near JSBSim's own
     trims at 20 and 40 kt (collective, cyclic, pedal within a few hundredths of travel;
-    attitude within 0.5 deg): the derivative tables, Lu and Nu included, carry the trim
-    changes with speed. (A finite Lock number: the generic trim integrates the flapping.)"""
+    attitude within 0.2 deg): the derivative tables, Lu, Nu and Yu included, carry the trim
+    changes with speed; at hover the force offsets x0, y0 give JSBSim's attitude exactly.
+    (A finite Lock number: the generic trim integrates the flapping.)"""
     from dataclasses import replace
 
     from noeflight.vehicle.trim import trim
 
     m = replace(identify.autopilot_model(ident), lock_number=1e6)
-    for tp in ident.trims[1:]:
+    for tp in ident.trims:
         tr = trim(m, tp.speed_kt * 0.514444)
         np.testing.assert_allclose(tr.actuators, tp.stick, atol=0.06)
-        assert math.degrees(abs(tr.phi_rad - tp.phi_rad)) < 0.5
-        assert math.degrees(abs(tr.theta_rad - tp.theta_rad)) < 0.5
+        assert math.degrees(abs(tr.phi_rad - tp.phi_rad)) < 0.2
+        assert math.degrees(abs(tr.theta_rad - tp.theta_rad)) < 0.2
 
 
 def test_closed_loop_on_jsbsim_same_seed_same_flight():

@@ -17,10 +17,11 @@ typed in:
 3. derivatives: ``linearize.linearize_body`` on the plant (central differences, steps
    ``FD_STEPS``) around the trims at ``SPEEDS_KT`` = 0, 20, 40 kt: force rows per unit mass,
    moment rows per unit inertia (angular accelerations), as the data sheet tabulates them,
-   and Lu, Nu (not on the data sheet; without them the model's trim at 40 kt misses
+   and Lu, Nu, Yu (not on the data sheet; without them the model's trim at 40 kt missed
    JSBSim's lateral cyclic by 0.08 and its pedal by 0.2 of travel, and the open-air demo's
-   straight-leg cross-track RMS was 0.81 m instead of 0.11 m); the control derivatives at
-   hover are the columns of the actuator states;
+   straight-leg cross-track RMS was 0.81 m instead of 0.06 m); the control derivatives at
+   hover are the columns of the actuator states; the hover trim's attitude gives the
+   constant force offsets x0, y0;
 4. the autopilot's model: the generic ``HelicopterParams`` with every identified number put
    in (mass and inertia from JSBSim's mass balance, rigging, lags, control derivatives,
    derivative tables); FGRotor's flapping is closed form, so the flapping lag is zero.
@@ -35,6 +36,8 @@ Named simplifications:
   L_long, M_lat, N_long; thrust along the disc normal, tail-rotor side force), fuselage drag
   as in ``params.py`` (the JSBSim ah1s.xml areas), the thrust lag of the generic model (the
   autopilot does not use it).
+- The hover trim's attitude (JSBSim: phi -2.8 deg, theta -0.37 deg at zero cyclic) enters
+  as constant body forces x0, y0 (params.py), not as a tilt of the thrust with speed.
 - Controls are identified at hover only (the data sheet's control-derivative table); the
   stability derivatives at 0, 20 and 40 kt.
 """
@@ -195,14 +198,15 @@ def _model_files(model_name: str) -> list[Path]:
 
 def cache_key(model_name: str = jp.MODEL_NAME) -> str:
     """A hash of what the identification depends on: JSBSim's version, the model's files,
-    this procedure's version, settings and source (identify.py, jsbsim_plant.py)."""
+    this procedure's version, settings and source (identify.py, jsbsim_plant.py, and
+    params.py, where the derivative table's rows are named)."""
     jsb = jp._require()
     h = hashlib.sha256()
     h.update(f"{jsb.__version__}|{model_name}|{IDENT_VERSION}|{SPEEDS_KT}|".encode())
     h.update(f"{jp.JSBSIM_DT_S}|{jp.SPINUP_S}|{jp.SETTLE_RUN_IC}|{IDENT_HEIGHT_M}|".encode())
     h.update(FD_STEPS.tobytes())
     here = Path(__file__).resolve().parent
-    for name in ("identify.py", "jsbsim_plant.py"):  # the procedure's own source
+    for name in ("identify.py", "jsbsim_plant.py", "params.py"):  # the procedure, its table
         h.update((here / name).read_bytes())
     root = Path(jsb.get_default_root_dir())
     for p in _model_files(model_name):
@@ -358,6 +362,7 @@ def autopilot_model(ident: Identification, scas: bool = False) -> HelicopterPara
     lo = np.maximum(lo, generic_helicopter().actuator_min)
     hi = np.minimum(hi, generic_helicopter().actuator_max)
     ixx, iyy, izz, ixz = ident.inertia_kg_m2
+    x0, y0 = _hover_force_offsets(ident, G[1, PED] / pg)
     fields = dict(
         mass_kg=ident.mass_kg,
         Ixx_kg_m2=ixx,
@@ -375,7 +380,9 @@ def autopilot_model(ident: Identification, scas: bool = False) -> HelicopterPara
         actuator_min=tuple(float(v) for v in lo),
         actuator_max=tuple(float(v) for v in hi),
         Z_coll=G[2, COLL] / cg,
-        Y_tr=_side_force_per_tail_pitch(ident),
+        Y_tr=G[1, PED] / pg,
+        x0_mps2=x0,
+        y0_mps2=y0,
         L_lat=G[3, LAT] / ag,
         L_tr=G[3, PED] / pg,
         L_coll=G[3, COLL] / cg,
@@ -396,15 +403,16 @@ def autopilot_model(ident: Identification, scas: bool = False) -> HelicopterPara
     return replace(generic_helicopter(), **fields)
 
 
-def _side_force_per_tail_pitch(ident: Identification) -> float:
-    """The model's tail-rotor side force is Y_tr times the pitch (absolute), and with the
-    hover trim at zero cyclic it alone sets the model's hover bank, asin(-Y_tr th_tr / g).
-    Y_tr is taken from JSBSim's hover trim so that bank is JSBSim's: g sin(-phi) / th_tr
-    (3.4 m/s^2 per rad; the identified slope dY/dth_tr is 5.2, the data sheet's 5.20: the
-    difference is what JSBSim's rotor adds sideways at trim, which the model has no other
-    term for). Named simplification: the pedal's side-force sensitivity is the smaller one."""
+def _hover_force_offsets(ident: Identification, Y_tr: float) -> tuple[float, float]:
+    """(x0, y0): the body x and y specific force at JSBSim's hover trim that the model's
+    thrust (along the untilted disc normal at zero cyclic) and tail rotor (Y_tr th_tr) do not
+    give, from the balance with gravity at the trim attitude (params.hover_trim_attitude):
+    x0 = g sin(theta), y0 = -g sin(phi) cos(theta) - Y_tr th_tr."""
     g = generic_helicopter().g_mps2
-    return g * math.sin(-ident.hover.phi_rad) / ident.rigging.tr_ref_rad
+    phi, theta = ident.hover.phi_rad, ident.hover.theta_rad
+    x0 = g * math.sin(theta)
+    y0 = -g * math.sin(phi) * math.cos(theta) - Y_tr * ident.rigging.tr_ref_rad
+    return x0, y0
 
 
 # JSBSim's AFCS gains (systems/afcs.xml, read from the model at identification time).

@@ -60,6 +60,7 @@ from noeflight.vehicle.params import (
     D_NV,
     D_XU,
     D_XW,
+    D_YU,
     D_YV,
     D_ZU,
     D_ZW,
@@ -105,6 +106,8 @@ from noeflight.vehicle.params import (
     P_TH0_ZERO,
     P_THTR_REF,
     P_TR_BIAS,
+    P_X0,
+    P_Y0,
     P_Y_TR,
     P_Z_COLL,
     P_ZU_FADE,
@@ -232,9 +235,13 @@ def aero_accelerations(P, u, v, w, p, q, r):
     L = _coef(P, D_LV, i, wt) * v + _coef(P, D_LP, i, wt) * p + _coef(P, D_LQ, i, wt) * q
     M = m_part + _coef(P, D_MW, i, wt) * w + _coef(P, D_MQ, i, wt) * q + _coef(P, D_MP, i, wt) * p
     N = _coef(P, D_NV, i, wt) * v + _coef(P, D_NP, i, wt) * p + _coef(P, D_NR, i, wt) * r
-    # Lu, Nu (zero on the data sheet: params.py), added last so that zero adds nothing
+    # Lu, Nu, Yu and the hover force offsets (zero on the data sheet: params.py), added last so
+    # that zero adds nothing
     L += sgn * _integral(P, D_LU, au, 0.0)
     N += sgn * _integral(P, D_NU, au, 0.0)
+    fy += sgn * _integral(P, D_YU, au, 0.0)
+    fx += P[P_X0]
+    fy += P[P_Y0]
     return fx, fy, fz, L, M, N
 
 

@@ -28,7 +28,7 @@ IN_TO_M = 0.0254
 DERIVATIVE_NAMES = (
     "Xu", "Xw", "Zu", "Zw", "Mu", "Mw", "Mq", "Mp",
     "Yv", "Lv", "Lp", "Lq", "Nv", "Np", "Nr",
-    "Lu", "Nu",
+    "Lu", "Nu", "Yu",
 )  # fmt: skip
 
 
@@ -113,11 +113,13 @@ class HelicopterParams:
     Nv: tuple[float, ...] = (0.034, 0.066, 0.108)
     Np: tuple[float, ...] = (0.050, 0.056, 0.079)
     Nr: tuple[float, ...] = (-0.308, -0.428, -0.638)
-    # Roll and yaw moments with forward speed (the trim's lateral cyclic and pedal change
-    # with speed): not on the data sheet, so zero for the generic model; identified for
-    # JSBSim's AH-1S (vehicle/identify.py). Integrated over u like Mu (odd in u).
+    # Roll and yaw moments and side force with forward speed (the trim's lateral cyclic,
+    # pedal and bank change with speed): not on the data sheet, so zero for the generic
+    # model; identified for JSBSim's AH-1S (vehicle/identify.py). Integrated over u like Mu
+    # (odd in u).
     Lu: tuple[float, ...] = (0.0, 0.0, 0.0)
     Nu: tuple[float, ...] = (0.0, 0.0, 0.0)
+    Yu: tuple[float, ...] = (0.0, 0.0, 0.0)  # likewise the side force (1/s)
     # Beyond the last speed Zu fades linearly to zero over this span (chosen): held at -0.155
     # it would keep adding lift without bound (the aircraft would float without thrust by
     # ~120 kt); a fade keeps Z smooth (C1) through 40 kt so the linearisation there is clean.
@@ -127,6 +129,12 @@ class HelicopterParams:
     # Heffley's minimum-complexity model: X_fus_uu -30 ft^2 scaled by JSBSim's 0.35,
     # Y_fus_vv -275 ft^2, Z_fus_ww -82 ft^2). The Xu column already holds the drag slope,
     # so the rotor part of X is made to cancel it up to the table's last speed. ----
+    # Specific force at zero airspeed and zero disc tilt that is neither thrust nor tail
+    # rotor (m/s^2, body x and y): zero for the generic model (the data sheet has none); for
+    # JSBSim's AH-1S identified from its hover trim (vehicle/identify.py), so that the model's
+    # hover attitude is JSBSim's (its rotor's H-force and flapping at zero cyclic).
+    x0_mps2: float = 0.0
+    y0_mps2: float = 0.0
     f_x_m2: float = 0.35 * 30.0 * FT2_TO_M2
     f_y_m2: float = 275.0 * FT2_TO_M2
     f_z_m2: float = 82.0 * FT2_TO_M2
@@ -187,14 +195,17 @@ class HelicopterParams:
         Y_tr * theta_tr_ref is balanced by a bank, and the thrust per mass is
         sqrt(g^2 - (Y_tr theta_tr_ref)^2).
         """
-        y = self.Y_tr * self.theta_tr_ref_rad
-        a_hover = math.sqrt(self.g_mps2**2 - y * y)
+        y = self.Y_tr * self.theta_tr_ref_rad + self.y0_mps2
+        a_hover = math.sqrt(self.g_mps2**2 - y * y - self.x0_mps2 * self.x0_mps2)
         return self.theta0_ref_rad - a_hover / (-self.Z_coll)
 
     def hover_trim_attitude(self) -> tuple[float, float]:
-        """(phi, theta) of the hover trim, closed form (see theta0_zero_thrust_rad)."""
-        y = self.Y_tr * self.theta_tr_ref_rad
-        return math.asin(-y / self.g_mps2), 0.0
+        """(phi, theta) of the hover trim, closed form (see theta0_zero_thrust_rad): the
+        body forces [x0, Y_tr th_tr + y0, -a_T] balance gravity g [-sin th, sin phi cos th,
+        cos phi cos th]."""
+        y = self.Y_tr * self.theta_tr_ref_rad + self.y0_mps2
+        theta = math.asin(self.x0_mps2 / self.g_mps2)
+        return math.asin(-y / (self.g_mps2 * math.cos(theta))), theta
 
     def scas_references(self) -> tuple[float, float]:
         phi_h, theta_h = self.hover_trim_attitude()
@@ -273,13 +284,15 @@ P_SCAS_AUTH = 64
 P_SCAS_PHI_REF = 65
 P_SCAS_THETA_REF = 66
 P_ZU_FADE = 67
-P_NSPD = 68  # number of table speeds n
-P_TABLE = 69  # n speeds (m/s), then for each DERIVATIVE_NAMES row its n values
+P_X0 = 68
+P_Y0 = 69
+P_NSPD = 70  # number of table speeds n
+P_TABLE = 71  # n speeds (m/s), then for each DERIVATIVE_NAMES row its n values
 N_DERIV = len(DERIVATIVE_NAMES)
 # Row indices into the table block (D_XU = 0, ...), for the compiled code.
 D_XU, D_XW, D_ZU, D_ZW, D_MU, D_MW, D_MQ, D_MP = range(8)
 D_YV, D_LV, D_LP, D_LQ, D_NV, D_NP, D_NR = range(8, 15)
-D_LU, D_NU = range(15, 17)
+D_LU, D_NU, D_YU = range(15, 18)
 
 
 @lru_cache(maxsize=64)
@@ -332,6 +345,8 @@ def pack(params: HelicopterParams) -> np.ndarray:
     P[P_SCAS_PHI_REF] = phi_ref
     P[P_SCAS_THETA_REF] = theta_ref
     P[P_ZU_FADE] = params.zu_fade_kt * KT_TO_MPS
+    P[P_X0] = params.x0_mps2
+    P[P_Y0] = params.y0_mps2
     P[P_NSPD] = n
     P[P_TABLE : P_TABLE + n] = np.asarray(params.table_speeds_kt) * KT_TO_MPS
     for i, name in enumerate(DERIVATIVE_NAMES):
