@@ -126,11 +126,6 @@ class Identification:
     def hover(self) -> TrimPoint:
         return self.trims[0]
 
-    @property
-    def hover_lateral_gain_out(self) -> float:
-        """JSBSim's ``fcs/lateral-gain`` at the hover trim (its AFCS's lateral trim)."""
-        return self.rigging.lat_gain * self.hover.jsbsim_commands[2]
-
 
 # ---------------------------------------------------------------------------------------------
 # Trim on the plant
@@ -443,7 +438,6 @@ def _afcs_as_scas(ident: Identification) -> dict:
     rig = ident.rigging
     lg = rig.long_gain * (1.0 + a["longitudinal-ctrl-gain"])
     ag = rig.lat_gain * (1.0 + a["lateral-ctrl-gain"])
-    d = ident.derivatives
     return dict(
         scas_enabled=True,
         long_gain_rad=lg,
@@ -459,7 +453,6 @@ def _afcs_as_scas(ident: Identification) -> dict:
         scas_authority=0.2 / lg,
         scas_phi_ref_rad=ident.hover.phi_rad,
         scas_theta_ref_rad=ident.hover.theta_rad,
-        Xu=d["Xu"],
     )
 
 
