@@ -342,6 +342,12 @@ def test_wilson_interval_against_hand_values(k, n, lo, hi):
     assert got[1] == pytest.approx(hi, abs=2e-5)
 
 
+def test_wilson_interval_contains_p_at_the_edges():
+    for n in range(1, 60):
+        assert wilson_interval(0, n)[0] == 0.0
+        assert wilson_interval(n, n)[1] == 1.0
+
+
 def test_wilson_interval_edge_cases():
     assert all(math.isnan(x) for x in wilson_interval(0, 0))
     with pytest.raises(ValueError):
