@@ -188,11 +188,32 @@ def test_jsbsim_scas_key_flies_the_hover():
 
 
 @pytest.mark.slow
-def test_open_air_demo_on_jsbsim():
+def test_open_air_demo_on_jsbsim(tmp_path):
+    """``noe openair --plant jsbsim --figures``: the generic model's demo thresholds
+    (tests/test_openair.py) hold on JSBSim too (measured: cross-track RMS 0.06 m on the
+    straight legs, altitude error 0.44 m at most, hover end 0.01 m, hover-turn 0.02 deg)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from noeflight.cli import app
+
+    r = CliRunner().invoke(
+        app, ["openair", "--plant", "jsbsim", "--figures", "--out", str(tmp_path)]
+    )
+    assert r.exit_code == 0, r.output
+    f = json.loads(r.output[r.output.index("{") :])
+    assert f["plant"] == "jsbsim"
+    assert f["cross_track_rms_straight_m"] < 1.0
+    assert f["alt_err_max_m"] < 0.5
+    assert f["max_bank_deg"] <= 30.0
+    assert f["end_hover_error_m"] < 1.0
+    assert f["hover_turn_heading_error_deg"] < 3.0
+    assert f["hover_turn_drift_m"] < 2.0
+    assert f["hover_turn_alt_err_max_m"] < 0.3
     log, _ = fly_demo(model="jsbsim")
-    assert np.sqrt(np.mean(log["cross_track_m"] ** 2)) < 1.5
-    assert np.nanmax(np.abs(log["alt_err_m"])) < 1.0
-    assert np.max(np.abs(log["phi_deg"])) < 30.0
+    assert (tmp_path / "openair.parquet").is_file()
+    assert log["h_m"].max() - log["h_m"].min() > 9.5  # the climb was flown
 
 
 class _Vehicle:

@@ -232,6 +232,13 @@ def openair(
     plant: Annotated[
         str, typer.Option("--plant", help="The plant flown: generic or jsbsim.")
     ] = "generic",
+    figures: Annotated[
+        bool,
+        typer.Option(
+            "--figures",
+            help="Also fly a 180 deg hover-turn and print the tracking figures as JSON.",
+        ),
+    ] = False,
 ) -> None:
     """Fly the autopilot's open-air demonstration (no obstacles, no guidance).
 
@@ -246,6 +253,12 @@ def openair(
         raise ScenarioError([f"--plant: {plant!r} is not a plant ({', '.join(PLANT_MODELS)})"])
     path = run_open_air_demo(out, model=plant)
     typer.echo(f"open-air demonstration flown on {plant}; time history in {path}")
+    if figures:
+        import json
+
+        from noeflight.sim.openair import tracking_figures
+
+        typer.echo(json.dumps({"plant": plant, **tracking_figures(plant)}, indent=1))
 
 
 @app.command()
