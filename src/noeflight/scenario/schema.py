@@ -18,6 +18,7 @@ checks for those fields are listed in ``SENSOR_CHECKS`` etc. below.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import types
 import typing
@@ -230,7 +231,24 @@ class Sim(_Model):
 
 
 class Vehicle(_Model):
-    model: Literal["generic"] = "generic"
+    # "generic": the project's 6-DOF model (vehicle/model.py); "jsbsim": JSBSim's AH-1S
+    # (vehicle/jsbsim_plant.py, the optional extra noeflight[jsbsim]).
+    model: Literal["generic", "jsbsim"] = "generic"
+    # JSBSim's own AFCS as the SCAS (pitch and roll channels); only with model = "jsbsim".
+    jsbsim_scas: bool = False
+
+    @model_validator(mode="after")
+    def _plant_available(self) -> Vehicle:
+        problems = _Problems()
+        if self.model == "jsbsim" and importlib.util.find_spec("jsbsim") is None:
+            problems.add(
+                ("model",),
+                'needs the optional JSBSim plant: pip install "noeflight[jsbsim]"',
+            )
+        if self.jsbsim_scas and self.model != "jsbsim":
+            problems.add(("jsbsim_scas",), 'applies only with vehicle.model = "jsbsim"')
+        problems.raise_if_any("Vehicle")
+        return self
 
 
 # ---------------------------------------------------------------------------------------------

@@ -48,6 +48,7 @@ from noeflight.vehicle import params as hp
 from noeflight.vehicle.params import (
     D_LP,
     D_LQ,
+    D_LU,
     D_LV,
     D_MP,
     D_MQ,
@@ -55,9 +56,11 @@ from noeflight.vehicle.params import (
     D_MW,
     D_NP,
     D_NR,
+    D_NU,
     D_NV,
     D_XU,
     D_XW,
+    D_YU,
     D_YV,
     D_ZU,
     D_ZW,
@@ -103,6 +106,8 @@ from noeflight.vehicle.params import (
     P_TH0_ZERO,
     P_THTR_REF,
     P_TR_BIAS,
+    P_X0,
+    P_Y0,
     P_Y_TR,
     P_Z_COLL,
     P_ZU_FADE,
@@ -230,6 +235,13 @@ def aero_accelerations(P, u, v, w, p, q, r):
     L = _coef(P, D_LV, i, wt) * v + _coef(P, D_LP, i, wt) * p + _coef(P, D_LQ, i, wt) * q
     M = m_part + _coef(P, D_MW, i, wt) * w + _coef(P, D_MQ, i, wt) * q + _coef(P, D_MP, i, wt) * p
     N = _coef(P, D_NV, i, wt) * v + _coef(P, D_NP, i, wt) * p + _coef(P, D_NR, i, wt) * r
+    # Lu, Nu, Yu and the hover force offsets (zero on the data sheet: params.py), added last so
+    # that zero adds nothing
+    L += sgn * _integral(P, D_LU, au, 0.0)
+    N += sgn * _integral(P, D_NU, au, 0.0)
+    fy += sgn * _integral(P, D_YU, au, 0.0)
+    fx += P[P_X0]
+    fy += P[P_Y0]
     return fx, fy, fz, L, M, N
 
 
@@ -573,6 +585,10 @@ class Helicopter:
     def step(self, stick, dt: float = BASE_DT_S) -> np.ndarray:
         self._x = rk4_step_compiled(self._x, _f64(stick), self._P, float(dt))
         return self._x
+
+    def derivatives(self, x, stick) -> np.ndarray:
+        """dx/dt at state x for the pilot's stick (pure; the ``Plant`` interface)."""
+        return derivatives_compiled(_f64(x), _f64(stick), self._P)
 
     def set_scas_reference(self, phi_ref_rad: float, theta_ref_rad: float) -> None:
         """Move the SCAS attitude-hold references (as JSBSim's theta/phi-trim inputs)."""
