@@ -189,8 +189,10 @@ class _GuidanceBase:
             self._h_low_prev,
             self.dt_s,
             near_clear_m=(
-                (self.half_width_m + P.stop_margin_m)
-                if P.clear_ahead_first and max(v_d, speed_h) < P.clear_ahead_speed_mps
+                # beyond where the safety layer's room stops the body (reach + its margin +
+                # the stop margin) by a cell and a half, so what stops it is cleared
+                (self.half_width_m + P.room_obstacle_margin_m + P.stop_margin_m + 3.0)
+                if P.clear_ahead_first and speed_h < P.clear_ahead_speed_mps
                 else 0.0
             ),
         )

@@ -60,6 +60,10 @@ class GuidanceParams:
     # keeps the body in seen space.
     unknown_is_blocked: bool = True
     unknown_blind_m: float = 26.0
+    # When no lateral path is clear through seen space but one is on the obstacles alone, take
+    # it (path_selection.py; the safety layer paces the turn); False: Fig. 3 goes on to the
+    # hover-turn and contour flight.
+    unknown_fallback: bool = True
     # ---- 2D path selection (Fig. 3) ----
     safety_margin_m: float = 3.0  # added to the helicopter's half-width for a "clear path"
     # Search envelope about the reference-point bearing (retuned from 75 deg): a path within a

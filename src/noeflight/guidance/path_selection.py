@@ -377,6 +377,16 @@ def select_path(
     )
     left = first_clear(rmap, cand_l, w)
     right = first_clear(rmap, cand_r, w)
+    if left is None and right is None and params.unknown_fallback:
+        # Issue 9: paths through seen space are preferred; when the only clear paths cross
+        # space never looked at (a cold start: nothing but the first frame's cone is known),
+        # the search takes them on the obstacles alone, and the safety layer turns the
+        # helicopter into them only as fast as its sensor sees the way (guidance/safety.py).
+        # Otherwise Fig. 3 would hover-turn or switch to contour flight before looking.
+        obstacles = _obstacle_map(rmap)
+        if obstacles is not None:
+            left = first_clear(obstacles, cand_l, w)
+            right = first_clear(obstacles, cand_r, w)
     if left is None and right is None:
         pointing = abs(wrap_pi(psi_rad - ref_bearing)) <= math.radians(
             params.hover_turn_tolerance_deg
@@ -394,6 +404,14 @@ def select_path(
         chosen = _tie_break(left, right, previous, ground_track_rad, ref_bearing, params)
     mode = "turn_left" if chosen is left else "turn_right"
     return Selection(mode, chosen.end_ne, chosen.bearing_rad, chosen.edge_ne, left, right)
+
+
+def _obstacle_map(rmap: RangeMap) -> RangeMap | None:
+    """The map of the obstacles alone (no unknown part), or None when there is none apart."""
+    if rmap.obstacle_m is None or rmap.unknown_m is None:
+        return None
+    return RangeMap(rmap.bearing_rad, rmap.obstacle_m, rmap.max_range_m, rmap.step_rad,
+                    rmap.full_circle)  # fmt: skip
 
 
 def _blocked_by_unknown_only(rmap: RangeMap, bearing: float, length: float, w: float) -> bool:
