@@ -162,6 +162,7 @@ def altitude_command(
         c = h_req[:1]
         s = s[:1]
     h_cmd = max(float(c[0]), near)
+    clearing = near > float(c[0])
     if h_low_prev_cmd_m is not None:
         h_cmd = max(h_cmd, h_low_prev_cmd_m - max_descent_rate_mps * dt_s)
     gamma = 0.0
@@ -171,5 +172,9 @@ def altitude_command(
         rate = (float(c[k]) - h_cmd) / (s[k] / v)
         rate = min(max(rate, -max_descent_rate_mps), max_climb_rate_mps)
         gamma = math.atan2(rate, v)
+    if clearing:
+        # climbing in place for what stands just ahead: the flight-path angle of the maximum
+        # climb rate (at a hover Eq. (2)'s V_d tan(gamma) is zero anyway; Eq. (4) climbs)
+        gamma = math.atan2(max_climb_rate_mps, max(v, 1.0))
     h_cg = h_cmd + skid_below_cg_m
     return AltitudeCommand(h_cmd, h_cg, -h_cg, gamma, float(h_req[0]))

@@ -512,6 +512,7 @@ class SafetyLayer:
         speed = min(float(cmd.speed_mps), limit)
         r_zd = cmd.r_zd_m
         gamma = cmd.gamma_rad
+        braking = False
         room_min = min(room_d, room_v)
         d_emergency = (
             speed_h * P.emergency_reaction_s
@@ -527,12 +528,18 @@ class SafetyLayer:
             speed = 0.0
             r_zd = max(float(r_zd), float(p_W[2]) - P.brake_climb_m)
             gamma = 0.0
+            braking = True
         # 5. Turning on the spot sweeps the tail outside the rotor disc: wherever the heading is
         # commanded (a hover-turn, the nose leading; the autopilot honours it as it slows) the
         # next yaw_check_deg of turn must sweep only known-free cells. A seen obstacle there: the
         # heading is held. Unknown there (behind the helicopter at a start): held too, and the
         # helicopter may creep ahead along the nose (the blind band) to see round itself.
         yaw_blocked = 0
+        if braking and speed_h >= P.yaw_check_speed_mps:
+            # no turn while braking hard at speed: the autopilot has no authority to spare and
+            # a yaw then slews the body sideways (a wall beside the start)
+            heading = None
+            nose_turn = False
         if heading is not None:
             err = wrap_pi(float(heading) - psi_rad)
             step = math.copysign(min(abs(err), math.radians(P.yaw_check_deg)), err)

@@ -28,11 +28,8 @@ Families (every one parameterised and seeded; the defaults make the battery of
 Frame: every scene starts at ``[0, 0]`` (hills: at the level spot nearest the origin, see
 :func:`level_start`); ``flight.heading_deg`` is given explicitly.
 
-A 0 kt start: ``flight.speed_kt`` is the nominal speed *and* the start speed, and the schema
-requires it > 0 (``PositiveReal``), so a hover start cannot be written in a scenario file.
-A scene therefore carries ``start_speed_kt`` apart; ``noeflight.sim.battery.fly_scene``
-starts such a scene in hover trim (the loop's ``prepare`` re-trimmed at the start speed).
-If the schema gains ``flight.start_speed_kt``, the generators write it into the file instead.
+A 0 kt start is written as ``flight.start_speed_kt = 0`` (a hover start in trim; the nominal
+speed stays ``flight.speed_kt``), so every scene is a file that ``noe fly`` flies as it is.
 """
 
 from __future__ import annotations
@@ -58,7 +55,7 @@ TARGET_FLIGHT_S = 20.0
 TIME_FACTOR = 2.0
 TIME_ALLOWANCE_S = 30.0
 # The schema knows a separate start speed only if it has this key (it does not today).
-SCHEMA_HAS_START_SPEED = "start_speed_kt" in Flight.model_fields
+SCHEMA_HAS_START_SPEED = "start_speed_kt" in Flight.model_fields  # (it has, since issue 9)
 # A hover start flies on at this nominal speed.
 HOVER_START_NOMINAL_KT = 15.0
 
