@@ -167,6 +167,7 @@ def known_room_kernel(
     v_tol,
     d_tol,
     margin,
+    obstacles_only=False,
 ):
     """The known-free room (module docstring, 1) along ``bearing``, at most ``max_len``.
 
@@ -220,7 +221,7 @@ def known_room_kernel(
             if cross > r_obst + diag:
                 continue  # the swept band never reaches it
             code = _blocking(heights, seen, ceiling, prior, i, j, h_low, rise, v_tol)
-            if code == 0:
+            if code == 0 or (obstacles_only and code != 1):
                 continue
             if code == 1:
                 thr = thr_obst
@@ -400,7 +401,16 @@ class SafetyLayer:
             )
         )
 
-    def room(self, database, p_ne, bearing: float, h_low: float, psi: float, max_len: float):
+    def room(
+        self,
+        database,
+        p_ne,
+        bearing: float,
+        h_low: float,
+        psi: float,
+        max_len: float,
+        obstacles_only: bool = False,
+    ):
         """Known-free room (m) along ``bearing`` from ``p_ne`` for a body whose lowest point is
         at ``h_low`` (up), heading ``psi``; the blind band applies when the bearing is within
         the nose cone. Beyond ``tail_cone_rad`` off the nose the tail would leave the rotor
@@ -431,6 +441,7 @@ class SafetyLayer:
                 float(self.params.room_height_tolerance_m),
                 float(self.params.room_distance_tolerance_m),
                 float(self.params.room_obstacle_margin_m),
+                bool(obstacles_only),
             )
         )
 
@@ -523,10 +534,18 @@ class SafetyLayer:
             # Faster than the room allows, so much that even braking at emergency_decel_mps2
             # would not stop in it: brake as hard as the autopilot can (V_d = 0 makes
             # Eq. (3) ask for v / tau_v, within the envelope), not merely towards the limit;
-            # and climb by at most brake_climb_m meanwhile: the envelope (Fig. 5) serves the
-            # vertical first, and a steep climb demand would leave no thrust to brake with.
+            # and climb by brake_climb_m meanwhile, no more: the NOE attitude limit grows with
+            # the height (more pitch to brake with), while the envelope (Fig. 5) serves the
+            # vertical first, so a steep climb demand would leave no thrust to brake with.
             speed = 0.0
             r_zd = max(float(r_zd), float(p_W[2]) - P.brake_climb_m)
+            chi = math.atan2(ve, vn)
+            if d_emergency - P.stop_margin_m > room_min and (
+                self.room(database, (pn, pe), chi, h_low, psi_rad, max_len, True) <= room_v + 0.5
+            ):
+                # not even the emergency stop fits, and a seen obstacle (not unknown space)
+                # is what it must stop short of: climb by brake_climb_m while braking
+                r_zd = min(float(r_zd), float(p_W[2]) - P.brake_climb_m)
             gamma = 0.0
             braking = True
         # 5. Turning on the spot sweeps the tail outside the rotor disc: wherever the heading is
