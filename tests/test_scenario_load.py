@@ -124,7 +124,7 @@ def test_a_file_with_three_problems_gives_three_lines(tmp_path):
         [
             f"{path}: flight.speed_kt: must be greater than 0 (got -2)",
             f"{path}: route.goal_radius: unknown key (did you mean 'goal_radius_m'?)",
-            f"{path}: tree[0].crown_radius_m: must be greater than 0 (got 0)",
+            f"{path}: tree[0].crown_radius_m: must be greater than or equal to 0.001 (got 0)",
         ]
     )
 
@@ -302,7 +302,7 @@ def test_dump_makes_defaults_explicit():
 
 @settings(max_examples=40, deadline=None)
 @given(
-    speed=st.floats(0.01, 200, allow_nan=False),
+    speed=st.floats(0.01, 60, allow_nan=False),  # within flight.speed_kt's range
     n=st.floats(-1e4, 1e4, allow_nan=False),
     e=st.floats(-1e4, 1e4, allow_nan=False),
     h=st.floats(0.1, 60, allow_nan=False),

@@ -131,10 +131,18 @@ def load_spec(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign spec. Raises ``ScenarioError`` listing every problem."""
     path = Path(path)
     fname = path.name
+    from noeflight.scenario.load import toml_loads
+
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = toml_loads(path.read_bytes().decode("utf-8-sig"))
     except FileNotFoundError:
         raise ScenarioError([f"{fname}: campaign spec not found: {path}"]) from None
+    except IsADirectoryError:
+        raise ScenarioError([f"{path}: not a file (a campaign spec is a TOML file)"]) from None
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot read: {exc.strerror or exc}"]) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"{fname}: not UTF-8 text (byte {exc.start})"]) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{fname}: not valid TOML: {exc}"]) from None
     return parse_spec(raw, path)

@@ -244,13 +244,37 @@ def _locate(where: str, overridden: dict[str, str]) -> str:
 # ---------------------------------------------------------------------------------------------
 # Overrides
 # ---------------------------------------------------------------------------------------------
+def toml_loads(text: str) -> dict[str, Any]:
+    """``tomllib.loads`` with every way it can fail as a ``tomllib.TOMLDecodeError``.
+
+    tomllib raises ``ValueError`` for an integer of more than ``sys.get_int_max_str_digits()``
+    digits (4300) and ``RecursionError`` for arrays or inline tables nested some hundreds
+    deep; both are bad input, not bugs."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        raise
+    except RecursionError:
+        raise tomllib.TOMLDecodeError("arrays or tables nested too deeply") from None
+    except ValueError as exc:
+        why = "an integer with too many digits" if "digits" in str(exc) else str(exc)
+        raise tomllib.TOMLDecodeError(why) from None
+
+
 def parse_value(text: str) -> Any:
     """A ``--set`` value: a TOML value (``20``, ``[1, 2]``, ``"x"``, ``true``), else the bare
-    text as a string (``hills``)."""
+    text as a string (``hills``). A value TOML cannot hold (too many digits, nested too deep)
+    raises ``ValueError``."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ValueError("the value's arrays or tables are nested too deeply") from None
+    except ValueError as exc:
+        raise ValueError(
+            "an integer with too many digits" if "digits" in str(exc) else str(exc)
+        ) from None
 
 
 def parse_override(item: Override) -> tuple[str, Any]:
@@ -271,7 +295,8 @@ def apply_overrides(
     problems: list[tuple[str, str]] = []
     applied: dict[str, str] = {}
     for item in overrides:
-        label = f"--set {item if isinstance(item, str) else item[0]}"
+        key_text = item.partition("=")[0].strip() if isinstance(item, str) else item[0]
+        label = f"--set {_show(key_text)[1:-1] if len(key_text) > _SHOW_MAX else key_text}"
         try:
             key, value = parse_override(item)
             label = f"--set {key}"
@@ -349,7 +374,8 @@ def load_scenario(
     replaced. Raises one ``ScenarioError`` with every problem."""
     path, source = resolve(name_or_path)
     try:
-        text = path.read_bytes().decode("utf-8")
+        # utf-8-sig: a byte-order mark (some editors write one) is not part of the TOML text
+        text = path.read_bytes().decode("utf-8-sig")
     except OSError as exc:
         raise ScenarioError([f"{source}: cannot read: {exc.strerror or exc}"]) from None
     except UnicodeDecodeError as exc:
@@ -366,8 +392,9 @@ def loads_scenario(
 ) -> Scenario:
     """Like ``load_scenario`` for TOML text; relative paths in it are taken from ``base_dir``
     (default: the working directory)."""
+    text = text.removeprefix("\ufeff")
     try:
-        raw = tomllib.loads(text)
+        raw = toml_loads(text)
     except tomllib.TOMLDecodeError as exc:
         match = _TOML_POS_RE.match(str(exc))
         if match and match.group(3):

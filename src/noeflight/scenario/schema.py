@@ -72,6 +72,43 @@ SQM_PER_HECTARE = 10_000.0
 # Polygons: vertices closer than this (m) count as the same point; areas below this^2 as zero.
 GEOMETRY_EPS_M = 1e-9
 
+# ---------------------------------------------------------------------------------------------
+# Physical ranges (issue 10): every number of a scenario has a lower and an upper bound, here
+# and in the *_CHECKS tables below (docs/scenarios.md lists them all, "Ranges"). They come from
+# the vehicle's envelope (NOE speeds and heights), the size of the world a flight can cross,
+# and what a value costs (memory, ticks); anything beyond is refused when the file loads.
+# ---------------------------------------------------------------------------------------------
+WORLD_HALF_SIZE_M = 50_000.0  # every point within 50 km of the scenario origin (north, east)
+SPEED_MAX_KT = 60.0  # NOE flight: the paper's 15 kt nominal; 60 kt is fast contour flight
+CLEARANCE_MAX_FT = 500.0  # above that it is low-level flight, not nap-of-the-earth
+MAX_TIME_S = 3600.0  # one flight: an hour of simulated time (360 000 ticks at 100 Hz)
+GOAL_RADIUS_MAX_M = 500.0
+MAX_WAYPOINTS = 1000
+ELEVATION_RANGE_M = (-500.0, 9000.0)  # the Dead Sea shore to above Everest
+HILLS_AMPLITUDE_MAX_M = 1000.0
+CRS_COORD_MAX = 2.0e7  # a DEM origin in its CRS: degrees, or metres (half the equator)
+HILLS_WAVELENGTH_RANGE_M = (10.0, 100_000.0)
+PRIOR_POSTING_RANGE_M = (1.0, 1000.0)
+MIN_SIZE_M = 0.001  # the smallest dimension of an object (a 1 mm wire radius)
+TREE_HEIGHT_MAX_M = 120.0  # the tallest living trees stand about 116 m
+TREE_CROWN_RADIUS_MAX_M = 50.0
+TREE_TRUNK_RADIUS_MAX_M = 10.0
+HOUSE_SIZE_MAX_M = 500.0  # a hangar or a warehouse
+HOUSE_HEIGHT_MAX_M = 200.0
+POLE_HEIGHT_MAX_M = 200.0  # a transmission tower
+POLE_RADIUS_MAX_M = 10.0
+WIRE_HEIGHT_MAX_M = 300.0
+WIRE_RADIUS_MAX_M = 1.0
+HEADING_RANGE_DEG = (-360.0, 360.0)
+MAX_POLYGON_VERTICES = 1000
+REGION_COUNT_MAX = 10_000  # objects of one region
+DENSITY_MAX_PER_HA = 2_500.0  # a young plantation, 2 m apart
+SPACING_MAX_M = 1000.0
+BASE_RATE_RANGE_HZ = (1.0, 1000.0)
+RATE_MIN_HZ = 0.01  # any other rate: one per 100 s at least (it must divide the base rate too)
+SEED_MAX = 2**63 - 1  # a Parquet int64 column (campaign rows)
+NAME_MAX_CHARS = 200
+
 
 # ---------------------------------------------------------------------------------------------
 # Base model and scalar types
@@ -88,7 +125,18 @@ PositiveReal = Annotated[StrictFloat, Field(gt=0)]
 NonNegReal = Annotated[StrictFloat, Field(ge=0)]
 NonNegInt = Annotated[StrictInt, Field(ge=0)]
 Text = StrictStr
-Point = tuple[Real, Real]  # [north, east] in metres
+
+
+def between(lo: float, hi: float, *, lo_open: bool = False, integer: bool = False) -> Any:
+    """A number in [lo, hi] ((lo, hi] with ``lo_open``): the physical range of a key."""
+    base = StrictInt if integer else StrictFloat
+    return Annotated[base, Field(gt=lo) if lo_open else Field(ge=lo), Field(le=hi)]
+
+
+Coord = between(-WORLD_HALF_SIZE_M, WORLD_HALF_SIZE_M)
+Point = tuple[Coord, Coord]  # [north, east] in metres, within the world
+Size = between(MIN_SIZE_M, HOUSE_SIZE_MAX_M)
+Heading = between(*HEADING_RANGE_DEG)
 CrownShape = Literal["ellipsoid", "cone"]
 
 
@@ -113,11 +161,13 @@ def _ordered_range(value: tuple[float, float]) -> tuple[float, float]:
 Range = Annotated[
     tuple[Real, Real], BeforeValidator(_scalar_to_range), AfterValidator(_ordered_range)
 ]
-PositiveRange = Annotated[
-    tuple[PositiveReal, PositiveReal],
-    BeforeValidator(_scalar_to_range),
-    AfterValidator(_ordered_range),
-]
+def bounded_range(lo: float, hi: float) -> Any:
+    """A range ``[a, b]`` (or one number) whose ends lie in [lo, hi]."""
+    return Annotated[
+        tuple[between(lo, hi), between(lo, hi)],
+        BeforeValidator(_scalar_to_range),
+        AfterValidator(_ordered_range),
+    ]
 
 
 def _one_or_many(value: Any) -> Any:
@@ -173,12 +223,12 @@ def _is_point(value: Any) -> bool:
 # [flight], [route], [sim], [vehicle]
 # ---------------------------------------------------------------------------------------------
 class Flight(_Model):
-    speed_kt: PositiveReal = SPEED_KT
-    clearance_ft: PositiveReal = CLEARANCE_FT
+    speed_kt: between(0, SPEED_MAX_KT, lo_open=True) = SPEED_KT  # type: ignore[valid-type]
+    clearance_ft: between(0, CLEARANCE_MAX_FT, lo_open=True) = CLEARANCE_FT  # type: ignore[valid-type]
     # [north, east]; resolved to the first waypoint by Scenario when not given.
     start: Point = None  # type: ignore[assignment]
-    heading_deg: Real | None = None  # None: along the first route leg
-    max_time_s: PositiveReal | None = None  # None: the runner picks
+    heading_deg: Heading | None = None  # type: ignore[valid-type]  # None: along the first leg
+    max_time_s: between(0, MAX_TIME_S, lo_open=True) | None = None  # type: ignore[valid-type]
 
     @property
     def speed_mps(self) -> float:
@@ -190,8 +240,8 @@ class Flight(_Model):
 
 
 class Route(_Model):
-    waypoints: Annotated[tuple[Point, ...], Field(min_length=2)]
-    goal_radius_m: PositiveReal = GOAL_RADIUS_M
+    waypoints: Annotated[tuple[Point, ...], Field(min_length=2, max_length=MAX_WAYPOINTS)]
+    goal_radius_m: between(0, GOAL_RADIUS_MAX_M, lo_open=True) = GOAL_RADIUS_M  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _distinct(self) -> Route:
@@ -213,8 +263,8 @@ class Route(_Model):
 
 
 class Sim(_Model):
-    base_rate_hz: PositiveReal = BASE_RATE_HZ
-    log_rate_hz: PositiveReal = LOG_RATE_HZ
+    base_rate_hz: between(*BASE_RATE_RANGE_HZ) = BASE_RATE_HZ  # type: ignore[valid-type]
+    log_rate_hz: between(RATE_MIN_HZ, BASE_RATE_RANGE_HZ[1]) = LOG_RATE_HZ  # type: ignore[valid-type]
     # The sensor pipeline (sim.loop): the range image taken at t is cast on a helper thread
     # while the guidance and the autopilot run, and is in the database from t + one sensor
     # period. A named one-frame latency (0.1 s at 10 Hz), as any real range sensor and its
@@ -229,18 +279,23 @@ class Vehicle(_Model):
 # ---------------------------------------------------------------------------------------------
 # [terrain]: one model per kind, so a key of another kind is refused as an unknown key
 # ---------------------------------------------------------------------------------------------
+Elevation = between(*ELEVATION_RANGE_M)
+CrsCoord = between(-CRS_COORD_MAX, CRS_COORD_MAX)
+Posting = between(*PRIOR_POSTING_RANGE_M)
+
+
 class FlatTerrain(_Model):
     kind: Literal["flat"]
-    elevation_m: Real = 0.0
-    prior_posting_m: PositiveReal = PRIOR_POSTING_M
+    elevation_m: Elevation = 0.0  # type: ignore[valid-type]
+    prior_posting_m: Posting = PRIOR_POSTING_M  # type: ignore[valid-type]
 
 
 class HillsTerrain(_Model):
     kind: Literal["hills"]
-    elevation_m: Real = 0.0  # the datum the hills stand on
-    amplitude_m: NonNegReal = HILLS_AMPLITUDE_M
-    wavelength_m: PositiveReal = HILLS_WAVELENGTH_M
-    prior_posting_m: PositiveReal = PRIOR_POSTING_M
+    elevation_m: Elevation = 0.0  # type: ignore[valid-type]  # the datum the hills stand on
+    amplitude_m: between(0, HILLS_AMPLITUDE_MAX_M) = HILLS_AMPLITUDE_M  # type: ignore[valid-type]
+    wavelength_m: between(*HILLS_WAVELENGTH_RANGE_M) = HILLS_WAVELENGTH_M  # type: ignore[valid-type]
+    prior_posting_m: Posting = PRIOR_POSTING_M  # type: ignore[valid-type]
 
 
 class DemTerrain(_Model):
@@ -248,8 +303,9 @@ class DemTerrain(_Model):
     # Relative to the scenario file; stored resolved (absolute), so a dumped scenario loads
     # back to the same file from anywhere.
     path: Text
-    origin: Point | None = None  # [lat, lon] or [x, y] in the file's CRS; None: its centre
-    prior_posting_m: PositiveReal = PRIOR_POSTING_M
+    # [lat, lon] or [x, y] in the file's CRS (not metres of W: no world bound); None: its centre
+    origin: tuple[CrsCoord, CrsCoord] | None = None  # type: ignore[valid-type]
+    prior_posting_m: Posting = PRIOR_POSTING_M  # type: ignore[valid-type]
 
     @field_validator("path")
     @classmethod
@@ -272,14 +328,23 @@ TERRAIN_KINDS = ("flat", "hills", "dem")
 # ---------------------------------------------------------------------------------------------
 # Hand-placed objects: [[tree]], [[house]], [[pole]], [[wire]]
 # ---------------------------------------------------------------------------------------------
+TreeHeight = between(MIN_SIZE_M, TREE_HEIGHT_MAX_M)
+CrownRadius = between(MIN_SIZE_M, TREE_CROWN_RADIUS_MAX_M)
+TrunkRadius = between(MIN_SIZE_M, TREE_TRUNK_RADIUS_MAX_M)
+HouseHeight = between(MIN_SIZE_M, HOUSE_HEIGHT_MAX_M)
+PoleHeight = between(MIN_SIZE_M, POLE_HEIGHT_MAX_M)
+PoleRadius = between(MIN_SIZE_M, POLE_RADIUS_MAX_M)
+
+
 class Tree(_Model):
     at: Point
-    height_m: PositiveReal  # top of the crown above the ground
-    crown_radius_m: PositiveReal
-    trunk_radius_m: PositiveReal = TRUNK_RADIUS_M
+    height_m: TreeHeight  # type: ignore[valid-type]  # top of the crown above the ground
+    crown_radius_m: CrownRadius  # type: ignore[valid-type]
+    trunk_radius_m: TrunkRadius = TRUNK_RADIUS_M  # type: ignore[valid-type]
     crown_shape: CrownShape = "ellipsoid"
     # Bottom of the crown above the ground; resolved to CROWN_BASE_FRACTION * height_m.
-    crown_base_m: NonNegReal = None  # type: ignore[assignment]
+    # 0 (no trunk) or at least MIN_SIZE_M (a trunk of a few ulps has no axis).
+    crown_base_m: between(0, TREE_HEIGHT_MAX_M) = None  # type: ignore[assignment,valid-type]
 
     @model_validator(mode="before")
     @classmethod
@@ -291,6 +356,12 @@ class Tree(_Model):
     @model_validator(mode="after")
     def _consistent(self) -> Tree:
         problems = _Problems()
+        if 0 < self.crown_base_m < MIN_SIZE_M:
+            problems.add(
+                ("crown_base_m",),
+                f"must be 0 (no trunk) or at least {MIN_SIZE_M:g} m (got {self.crown_base_m:g})",
+                self.crown_base_m,
+            )
         if self.crown_base_m >= self.height_m:
             problems.add(
                 ("crown_base_m",),
@@ -310,11 +381,11 @@ class Tree(_Model):
 
 class House(_Model):
     at: Point  # centre of the footprint
-    size_m: tuple[PositiveReal, PositiveReal]  # [length, width]
-    height_m: PositiveReal  # ridge height above the ground
-    heading_deg: Real = 0.0  # direction of the length axis, clockwise from north
+    size_m: tuple[Size, Size]  # type: ignore[valid-type]  # [length, width]
+    height_m: HouseHeight  # type: ignore[valid-type]  # ridge height above the ground
+    heading_deg: Heading = 0.0  # type: ignore[valid-type]  # of the length axis, from north
     # Eave height above the ground; resolved to EAVE_FRACTION * height_m.
-    eave_height_m: PositiveReal = None  # type: ignore[assignment]
+    eave_height_m: HouseHeight = None  # type: ignore[assignment,valid-type]
 
     @model_validator(mode="before")
     @classmethod
@@ -338,15 +409,15 @@ class House(_Model):
 
 class Pole(_Model):
     at: Point
-    height_m: PositiveReal
-    radius_m: PositiveReal = POLE_RADIUS_M
+    height_m: PoleHeight  # type: ignore[valid-type]
+    radius_m: PoleRadius = POLE_RADIUS_M  # type: ignore[valid-type]
 
 
 class Wire(_Model):
     from_: Point = Field(alias="from")  # `from` is a Python keyword
     to: Point
-    height_m: PositiveReal  # above the ground at each end
-    radius_m: PositiveReal = WIRE_RADIUS_M
+    height_m: between(MIN_SIZE_M, WIRE_HEIGHT_MAX_M)  # type: ignore[valid-type]  # at each end
+    radius_m: between(MIN_SIZE_M, WIRE_RADIUS_MAX_M) = WIRE_RADIUS_M  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _not_degenerate(self) -> Wire:
@@ -426,10 +497,12 @@ def polygon_problem(polygon: tuple[Point, ...]) -> str | None:
 
 
 class _Region(_Model):
-    polygon: Annotated[tuple[Point, ...], Field(min_length=3)]
-    count: NonNegInt | None = None
-    density_per_ha: NonNegReal | None = None  # objects per hectare (10 000 m^2)
-    min_spacing_m: NonNegReal = 0.0  # centre to centre, between any two placed objects
+    polygon: Annotated[tuple[Point, ...], Field(min_length=3, max_length=MAX_POLYGON_VERTICES)]
+    count: between(0, REGION_COUNT_MAX, integer=True) | None = None  # type: ignore[valid-type]
+    # objects per hectare (10 000 m^2); the count it gives is bounded as `count` is
+    density_per_ha: between(0, DENSITY_MAX_PER_HA) | None = None  # type: ignore[valid-type]
+    # centre to centre, between any two placed objects
+    min_spacing_m: between(0, SPACING_MAX_M) = 0.0  # type: ignore[valid-type]
 
     @field_validator("polygon")
     @classmethod
@@ -445,6 +518,15 @@ class _Region(_Model):
         if (self.count is None) == (self.density_per_ha is None):
             where = ("count",) if self.count is not None else ()
             problems.add(where, "give exactly one of count and density_per_ha")
+        elif self.density_per_ha is not None:
+            implied = self.density_per_ha * self.area_ha
+            if implied > REGION_COUNT_MAX:
+                problems.add(
+                    ("density_per_ha",),
+                    f"{self.density_per_ha:g} per ha over {self.area_ha:.4g} ha is "
+                    f"{implied:.4g} objects, more than the {REGION_COUNT_MAX} a region may hold",
+                    self.density_per_ha,
+                )
         self._check_ranges(problems)
         problems.raise_if_any("Region")
         return self
@@ -463,9 +545,12 @@ class _Region(_Model):
 
 class TreeRegion(_Region):
     kind: Literal["tree"]
-    height_m: PositiveRange
-    crown_radius_m: PositiveRange
-    trunk_radius_m: PositiveRange = (TRUNK_RADIUS_M, TRUNK_RADIUS_M)
+    height_m: bounded_range(MIN_SIZE_M, TREE_HEIGHT_MAX_M)  # type: ignore[valid-type]
+    crown_radius_m: bounded_range(MIN_SIZE_M, TREE_CROWN_RADIUS_MAX_M)  # type: ignore[valid-type]
+    trunk_radius_m: bounded_range(MIN_SIZE_M, TREE_TRUNK_RADIUS_MAX_M) = (  # type: ignore[valid-type]
+        TRUNK_RADIUS_M,
+        TRUNK_RADIUS_M,
+    )
     crown_shape: ShapeChoice = ("ellipsoid",)  # drawn uniformly from this list
 
     def _check_ranges(self, problems: _Problems) -> None:
@@ -479,16 +564,19 @@ class TreeRegion(_Region):
 
 class HouseRegion(_Region):
     kind: Literal["house"]
-    height_m: PositiveRange
-    length_m: PositiveRange
-    width_m: PositiveRange
-    heading_deg: Range = HOUSE_REGION_HEADING_DEG
+    height_m: bounded_range(MIN_SIZE_M, HOUSE_HEIGHT_MAX_M)  # type: ignore[valid-type]
+    length_m: bounded_range(MIN_SIZE_M, HOUSE_SIZE_MAX_M)  # type: ignore[valid-type]
+    width_m: bounded_range(MIN_SIZE_M, HOUSE_SIZE_MAX_M)  # type: ignore[valid-type]
+    heading_deg: bounded_range(*HEADING_RANGE_DEG) = HOUSE_REGION_HEADING_DEG  # type: ignore[valid-type]
 
 
 class PoleRegion(_Region):
     kind: Literal["pole"]
-    height_m: PositiveRange
-    radius_m: PositiveRange = (POLE_RADIUS_M, POLE_RADIUS_M)
+    height_m: bounded_range(MIN_SIZE_M, POLE_HEIGHT_MAX_M)  # type: ignore[valid-type]
+    radius_m: bounded_range(MIN_SIZE_M, POLE_RADIUS_MAX_M) = (  # type: ignore[valid-type]
+        POLE_RADIUS_M,
+        POLE_RADIUS_M,
+    )
 
 
 Region = Annotated[TreeRegion | HouseRegion | PoleRegion, Discriminator("kind")]
@@ -503,49 +591,65 @@ REGION_KINDS = ("tree", "house", "pole")
 # suffix (SUFFIX_CHECKS), so a field added to a dataclass is checked at once.
 # tests/test_scenario_schema.py fails when a listed name is no longer a field.
 SUFFIX_CHECKS: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("_hz", {"gt": 0}),  # a rate
-    ("_mps2", {"ge": 0}),  # accelerations, speeds, angular rates, lengths and times that are
-    ("_mps", {"ge": 0}),  # magnitudes (limits, margins, windows, time constants); a signed
-    ("_deg_s", {"ge": 0}),  # quantity must be listed with {} (e.g. the sensor mount offsets)
-    ("_m", {"ge": 0}),
-    ("_s", {"ge": 0}),
+    ("_hz", {"ge": RATE_MIN_HZ, "le": BASE_RATE_RANGE_HZ[1]}),  # a rate (it divides the base)
+    ("_mps2", {"ge": 0, "le": 50}),  # accelerations (5 g), speeds (~200 kt), angular rates,
+    ("_mps", {"ge": 0, "le": 100}),  # lengths (the 700 m database and beyond) and times (ten
+    ("_deg_s", {"ge": 0, "le": 360}),  # minutes) that are magnitudes (limits, margins,
+    ("_rad_s", {"ge": 0, "le": 100}),  # windows, time constants); a signed quantity must be
+    ("_m", {"ge": 0, "le": 1000}),  # listed with its own range (e.g. the sensor's mount)
+    ("_s", {"ge": 0, "le": 600}),
 )
 SENSOR_CHECKS: dict[str, dict[str, Any]] = {
-    "mount_forward_m": {},  # offsets in B: either sign
-    "mount_right_m": {},
-    "mount_down_m": {},
-    "pixels": {"ge": 2},
-    "fov_deg": {"gt": 0, "lt": 180},
-    "max_range_m": {"gt": 0},
-    "noise_m": {"ge": 0},
+    "mount_forward_m": {"ge": -20, "le": 20},  # offsets in B: either sign, on the airframe
+    "mount_right_m": {"ge": -20, "le": 20},
+    "mount_down_m": {"ge": -20, "le": 20},
+    # 512 x 512 = 262 144 rays a frame, 16 x the paper's 128 x 128; beyond, a frame costs
+    # seconds of ray casting and the database fusion's memory grows as pixels^2
+    "pixels": {"ge": 2, "le": 512},
+    "fov_deg": {"ge": 1, "le": 170},
+    # the 700 m database reaches 350 m from its centre; a longer range is cut there (and the
+    # ray caster's float32 distances need a finite bound)
+    "max_range_m": {"gt": 0, "le": 1000},
+    "noise_m": {"ge": 0, "le": 100},
     "look_down_deg": {"gt": -90, "lt": 90},
 }
 GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
-    "reference_lookahead_s": {"gt": 0},
-    "far_off_route_m": {"gt": 0},
+    "reference_lookahead_s": {"gt": 0, "le": 60},
+    "far_off_route_m": {"gt": 0, "le": 1000},
     "range_map_sector_deg": {"gt": 0, "le": 360},
-    "range_map_step_deg": {"gt": 0},
-    "range_map_max_m": {"gt": 0},
-    "obstacle_rise_m": {"gt": 0},
-    "safety_margin_m": {"ge": 0},
+    "range_map_step_deg": {"ge": 0.1, "le": 10},  # 3600 bearings at most
+    "range_map_max_m": {"gt": 0, "le": 350},  # the database's half-size
+    "obstacle_rise_m": {"gt": 0, "le": 100},
+    "obstacle_rise_window_m": {"ge": 0, "le": 350},
+    "safety_margin_m": {"ge": 0, "le": 50},
     "max_deviation_deg": {"gt": 0, "le": 180},
-    "turning_point_jump_m": {"gt": 0},
+    "search_envelope_deg": {"gt": 0, "le": 180},
+    "turning_point_margin_m": {"ge": 0, "le": 50},
+    "turning_point_jump_m": {"gt": 0, "le": 350},
+    "turning_point_extend_m": {"ge": 0, "le": 350},
+    "turning_point_match_m": {"ge": 0, "le": 350},
     "hover_turn_tolerance_deg": {"gt": 0, "lt": 180},
-    "profile_lookahead_s": {"gt": 0},
-    "max_climb_rate_mps": {"gt": 0},
-    "max_descent_rate_mps": {"gt": 0},
-    "stop_decel_mps2": {"gt": 0},
+    "max_hover_turns": {"ge": 0, "le": 100},
+    "profile_lookahead_s": {"gt": 0, "le": 60},
+    "max_climb_rate_mps": {"gt": 0, "le": 20},
+    "max_descent_rate_mps": {"gt": 0, "le": 20},
+    "stop_decel_mps2": {"gt": 0, "le": 20},
+    "stop_reaction_s": {"ge": 0, "le": 10},
+    "ground_track_min_speed_mps": {"ge": 0, "le": 10},
 }
 AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
-    "tau_v_s": {"gt": 0},
-    "k_r": {"gt": 0},
-    "k_v": {"gt": 0},
-    "a_min_mps2": {"ge": 0},
-    "a_max_mps2": {"gt": 0},
+    "tau_v_s": {"gt": 0, "le": 60},
+    "k_r": {"gt": 0, "le": 100},
+    "k_v": {"gt": 0, "le": 100},
+    "a_min_mps2": {"ge": 0, "le": 50},
+    "a_max_mps2": {"gt": 0, "le": 50},
     "phi_max_deg": {"gt": 0, "lt": 90},
-    "fast_omega_rad_s": {"gt": 0},
-    "fast_zeta": {"gt": 0},
-    "hover_turn_rate_deg_s": {"gt": 0},
+    "fast_omega_rad_s": {"gt": 0, "le": 100},
+    "fast_zeta": {"gt": 0, "le": 10},
+    "attitude_ref_omega_rad_s": {"gt": 0, "le": 100},
+    "lag_speedup": {"ge": 1, "le": 10},  # the discrete chain is stable for n < 11
+    "hover_turn_rate_deg_s": {"gt": 0, "le": 360},
+    "max_heading_rate_deg_s": {"gt": 0, "le": 360},
 }
 # Fields whose value must be one of a fixed set of names.
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("guidance", "law"): KNOWN_LAWS}
@@ -631,9 +735,9 @@ AutopilotTable = table_model(
 class Scenario(_Model):
     """One validated scenario file. See docs/scenarios.md for every key."""
 
-    name: Annotated[StrictStr, Field(min_length=1)]
+    name: Annotated[StrictStr, Field(min_length=1, max_length=NAME_MAX_CHARS)]
     description: Text = ""
-    seed: NonNegInt = 0  # every random draw of this scenario comes from it
+    seed: between(0, SEED_MAX, integer=True) = 0  # type: ignore[valid-type]  # all random draws
     flight: Flight = Flight()
     route: Route
     terrain: Terrain = FlatTerrain(kind="flat")
@@ -733,3 +837,81 @@ class Scenario(_Model):
             return math.radians(self.flight.heading_deg)
         (n0, e0), (n1, e1) = self.route.waypoints[0], self.route.waypoints[1]
         return math.atan2(e1 - e0, n1 - n0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The ranges, as docs/scenarios.md lists them (generated, so the page cannot drift)
+# ---------------------------------------------------------------------------------------------
+_TABLE_OF = {
+    "FlatTerrain": "terrain (flat)",
+    "HillsTerrain": "terrain (hills)",
+    "DemTerrain": "terrain (dem)",
+    "TreeRegion": "region (tree)",
+    "HouseRegion": "region (house)",
+    "PoleRegion": "region (pole)",
+}
+
+
+def _bound_text(node: dict[str, Any]) -> str | None:
+    """``[lo, hi]`` / ``(lo, hi]`` of a JSON-schema number node, or None when it has none."""
+    if node.get("type") not in ("number", "integer"):
+        return None
+    lo = node.get("minimum", node.get("exclusiveMinimum"))
+    hi = node.get("maximum", node.get("exclusiveMaximum"))
+    left = "(" if "exclusiveMinimum" in node else "["
+    right = ")" if "exclusiveMaximum" in node else "]"
+    def show(v: float | None, inf: str) -> str:
+        return inf if v is None else (str(v) if isinstance(v, int) else f"{v:g}")
+
+    return f"{left}{show(lo, '-inf')}, {show(hi, 'inf')}{right}"
+
+
+def number_ranges() -> dict[str, str]:
+    """Every number of the schema -> its range, e.g. ``"tree.height_m": "[0.001, 120]"``.
+
+    Walks the JSON schema of ``Scenario`` (so the constraints shown are the ones enforced);
+    elements of points and ranges are shown once (``tree.at[]``). An unbounded end shows as
+    ``inf``; tests/test_scenario_schema.py requires none."""
+    schema = Scenario.model_json_schema()
+    defs = schema.get("$defs", {})
+    out: dict[str, str] = {}
+
+    def walk(node: dict[str, Any], where: str) -> None:
+        if "$ref" in node:
+            name = node["$ref"].rsplit("/", 1)[-1]
+            walk(defs[name], _TABLE_OF.get(name, where))
+            return
+        for alt in node.get("anyOf", []) + node.get("oneOf", []):
+            walk(alt, where)
+        if "properties" in node:
+            for key, sub in node["properties"].items():
+                walk(sub, f"{where}.{key}" if where else key)
+        for sub in node.get("prefixItems", []):
+            walk(sub, f"{where}[]")
+        if isinstance(node.get("items"), dict):
+            walk(node["items"], f"{where}[]")
+        text = _bound_text(node)
+        if text is not None:
+            out.setdefault(where, text)
+
+    for key, sub in schema["properties"].items():
+        if "$ref" in sub and "items" not in sub:
+            name = sub["$ref"].rsplit("/", 1)[-1]
+            walk(defs[name], _TABLE_OF.get(name, key))
+        elif "items" in sub or "anyOf" in sub:
+            target = sub.get("items", sub)
+            for alt in target.get("anyOf", []) + target.get("oneOf", []) or [target]:
+                if "$ref" in alt:
+                    name = alt["$ref"].rsplit("/", 1)[-1]
+                    walk(defs[name], _TABLE_OF.get(name, key))
+                else:
+                    walk(alt, key)
+        else:
+            walk(sub, key)
+    return out
+
+
+def ranges_markdown() -> str:
+    """The "Ranges" table of docs/scenarios.md."""
+    rows = [f"| `{key}` | {text} |" for key, text in number_ranges().items()]
+    return "\n".join(["| key | range |", "| --- | --- |", *rows])
