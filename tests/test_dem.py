@@ -153,3 +153,29 @@ def test_unreadable_dem_is_a_scenario_error(tmp_path):
     with pytest.raises(ScenarioError) as err:
         build_world(sc)
     assert "terrain.path" in str(err.value) and "dem.toml" in str(err.value)
+
+
+def test_a_route_beyond_the_dem_data_is_refused(tmp_path, geotiff):
+    """40 x 60 posts at 10 m, the origin on the post of row 20, column 30 (rows run south):
+    north -190 .. 200 m, east -300 .. 290 m. A waypoint 1 km north lies beyond them, over
+    ground the file does not have."""
+    path, origin = geotiff
+    _scenario(tmp_path, path, origin)
+    sc = load_scenario(str(tmp_path / "dem.toml"), ["route.waypoints=[[-100, -100], [1000, 0]]"])
+    with pytest.raises(ScenarioError) as err:
+        build_world(sc, extent_margin_m=50.0)
+    (line,) = err.value.problems
+    assert "route.waypoints[1]: [1000, 0] is outside the DEM's data" in line
+    assert "north -190 .. 200 m, east -300 .. 290 m" in line
+
+
+def test_a_picture_is_not_a_dem(tmp_path):
+    """A PNG opens in GDAL, but it has no georeferencing: refused, not flown as terrain."""
+    pic = tmp_path / "photo.png"
+    with rasterio.open(pic, "w", driver="PNG", width=8, height=8, count=1, dtype="uint8") as ds:
+        ds.write(np.zeros((8, 8), np.uint8), 1)
+    sc = _scenario(tmp_path, pic, (0.0, 0.0))
+    with pytest.raises(ScenarioError) as err:
+        build_world(sc)
+    (line,) = err.value.problems
+    assert "terrain.path" in line and "a PNG raster without georeferencing" in line

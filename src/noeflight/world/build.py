@@ -8,13 +8,33 @@ components may pass its own ``seed_sequence`` (e.g. a child it spawned for the w
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from noeflight.scenario.errors import ScenarioError
 from noeflight.world.obstacles import House, Pole, Tree, Wire
 from noeflight.world.placement import PlacementError, count_from_density, place_region
 from noeflight.world.terrain import FlatTerrain, HillsTerrain, Terrain, load_dem
-from noeflight.world.world import DEFAULT_PRIOR_POSTING_M, World
+from noeflight.world.world import (
+    CULL_CELL_M,
+    DEFAULT_PRIOR_POSTING_M,
+    World,
+    terrain_spacing,
+)
+
+# What a world may cost (issue 10): its arrays are estimated before they are made, and a
+# scenario whose world would need more is refused with the estimate. 2 GiB: several flights
+# (a campaign's workers) fit on a small machine.
+WORLD_MEMORY_BUDGET_BYTES = 2 * 2**30
+# Peak bytes per terrain mesh vertex while the scene is built (float64 grids n, e, z and the
+# vertex stack, float32 vertices, int64 and int32 triangle indices, two triangles a vertex,
+# and Embree's BVH over them): the peak resident size grew by 515 B per vertex building
+# fig6's hills over a 3.8 x 3.8 km route (0.9 M vertices); rounded up.
+BYTES_PER_MESH_VERTEX = 600
+BYTES_PER_PRIOR_POST = 48  # float64 n, e and height grids, and the GridTerrain copy
+BYTES_PER_CULL_CELL = 16  # cell start index and the items' share
+MAX_OBJECTS = 50_000  # hand-placed and random objects of one world
 
 # Region keys that carry sizes, per kind (the agreed scenario additions).
 REGION_SIZE_KEYS = {
@@ -146,7 +166,10 @@ def build_world(
         else np.random.SeedSequence(int(_get(scenario, "seed", 0) or 0))
     )
     children = ss.spawn(1 + len(regions))
+    _check_object_count(scenario, regions, src)
     terrain, posting = _terrain(scenario, children[0], src)
+    extent = route_extent(scenario, extent_margin_m)
+    _check_memory(terrain, extent, posting, src)
     specs = _specs(scenario)
     centres = [tuple(s.at) for s in specs if hasattr(s, "at")]
     problems = []
@@ -177,4 +200,109 @@ def build_world(
     if problems:
         raise ScenarioError(problems)
     solids = [s.solid(terrain) for s in specs]
-    return World(terrain, solids, route_extent(scenario, extent_margin_m), prior_posting_m=posting)
+    world = World(terrain, solids, extent, prior_posting_m=posting)
+    if hasattr(scenario, "route") and hasattr(scenario, "initial_heading_rad"):
+        problems = start_problems(scenario, world, src)
+        if problems:
+            world.close()
+            raise ScenarioError(problems)
+    return world
+
+
+def _check_object_count(scenario, regions, src: str) -> None:
+    total = sum(len(_get(scenario, k, None) or []) for k in ("tree", "house", "pole", "wire"))
+    for reg in regions:
+        count = _get(reg, "count")
+        if count is None:
+            count = count_from_density(float(_get(reg, "density_per_ha")), _get(reg, "polygon"))
+        total += int(count)
+    if total > MAX_OBJECTS:
+        raise ScenarioError(
+            [f"{src}: region: {total} objects in all, more than the {MAX_OBJECTS} a world may hold"]
+        )
+
+
+def world_memory_bytes(terrain: Terrain, extent, posting_m: float) -> tuple[int, float]:
+    """(estimated peak bytes of the world's arrays, the terrain mesh spacing in m)."""
+    n_min, n_max, e_min, e_max = extent
+    s = terrain_spacing(terrain)
+    vertices = (math.ceil((n_max - n_min) / s) + 1) * (math.ceil((e_max - e_min) / s) + 1)
+    posts = ((n_max - n_min) / posting_m + 3) * ((e_max - e_min) / posting_m + 3)
+    cells = ((n_max - n_min) / CULL_CELL_M + 1) * ((e_max - e_min) / CULL_CELL_M + 1)
+    total = (
+        vertices * BYTES_PER_MESH_VERTEX
+        + posts * BYTES_PER_PRIOR_POST
+        + cells * BYTES_PER_CULL_CELL
+    )
+    return int(total), s
+
+
+def _check_memory(terrain: Terrain, extent, posting_m: float, src: str) -> None:
+    need, spacing = world_memory_bytes(terrain, extent, posting_m)
+    if need > WORLD_MEMORY_BUDGET_BYTES:
+        n_min, n_max, e_min, e_max = extent
+        raise ScenarioError(
+            [
+                f"{src}: route.waypoints: the world around the route "
+                f"({(n_max - n_min) / 1000:.3g} x {(e_max - e_min) / 1000:.3g} km, terrain "
+                f"meshed at {spacing:g} m, prior posts at {posting_m:g} m) would need about "
+                f"{_gib(need)} of memory, more than the {_gib(WORLD_MEMORY_BUDGET_BYTES)} "
+                "allowed: shorten the route"
+            ]
+        )
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.3g} GiB" if n >= 2**30 else f"{n / 2**20:.3g} MiB"
+
+
+def start_problems(scenario, world: World, src: str) -> list[str]:
+    """Why the flight cannot start as the scenario says (empty when it can):
+
+    - a DEM's data does not cover the start or a waypoint (the terrain beyond the file is
+      only its edge values continued: a flight there would fly over invented ground);
+    - the vehicle does not trim at ``flight.speed_kt``;
+    - the helicopter at its start pose (trim attitude, ``flight.clearance_ft`` above the
+      ground) touches an object or the ground."""
+    from noeflight.frames import quat_to_dcm
+    from noeflight.vehicle.geometry import body_shape
+    from noeflight.vehicle.params import VEHICLE_MODELS
+    from noeflight.vehicle.state import SL_P, SL_Q
+    from noeflight.vehicle.trim import TrimError, trim
+
+    problems: list[str] = []
+    start = tuple(float(v) for v in scenario.flight.start)
+    terrain = world.terrain
+    if getattr(scenario.terrain, "kind", None) == "dem" and hasattr(terrain, "bounds"):
+        n_lo, n_hi, e_lo, e_hi = terrain.bounds
+        points = [("flight.start", start)] + [
+            (f"route.waypoints[{i}]", tuple(p)) for i, p in enumerate(scenario.route.waypoints)
+        ]
+        for where, (n, e) in points:
+            if not (n_lo <= n <= n_hi and e_lo <= e <= e_hi):
+                problems.append(
+                    f"{src}: {where}: [{n:g}, {e:g}] is outside the DEM's data (north "
+                    f"{n_lo:.0f} .. {n_hi:.0f} m, east {e_lo:.0f} .. {e_hi:.0f} m)"
+                )
+    vparams = VEHICLE_MODELS[scenario.vehicle.model]()
+    body = body_shape(vparams)
+    ground = float(world.ground_height(np.array([start[0]]), np.array([start[1]]))[0])
+    h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
+    try:
+        tr = trim(
+            vparams,
+            scenario.flight.speed_mps,
+            heading_rad=scenario.initial_heading_rad(),
+            p_W=(start[0], start[1], -h0),
+        )
+    except TrimError as exc:
+        problems.append(f"{src}: flight.speed_kt: the helicopter does not trim at it: {exc}")
+        return problems
+    clearance = world.clearance(tr.x[SL_P], quat_to_dcm(tr.x[SL_Q]), body)
+    if clearance <= 0.0:
+        problems.append(
+            f"{src}: flight.start: the helicopter at the start ({scenario.flight.clearance_ft:g} "
+            f"ft above the ground) touches an obstacle (clearance {clearance:.2f} m): move the "
+            "start or the objects"
+        )
+    return problems

@@ -15,6 +15,7 @@ Kinds of terrain:
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,12 @@ N_WAVES = 32
 # Hills: component wavelengths are log-uniform in [wavelength / F, wavelength * F], so the
 # typical distance between hill tops is `wavelength_m` (the scenario's meaning of the key).
 WAVELENGTH_SPREAD = 1.5
+
+# GDAL drivers of pictures: a file they read is refused as a DEM even when it carries a
+# geotransform in a side file (a PNG, JPEG, GIF or BMP is not elevation data).
+PICTURE_DRIVERS = frozenset({"PNG", "JPEG", "GIF", "BMP", "WEBP"})
+# Posts of a DEM read whole (float64 heights, the nodata mask, the fill indices: ~40 B each).
+DEM_MAX_POSTS = 50_000_000
 
 # WGS-84 ellipsoid (for the local tangent-plane approximation of geographic DEMs)
 WGS84_A_M = 6378137.0
@@ -290,9 +297,24 @@ def load_dem(path: str, origin: tuple[float, float] | None = None) -> GridTerrai
     Raises ValueError (or rasterio's errors) when the file cannot be used.
     """
     import rasterio
+    import rasterio.errors
     from scipy import ndimage
 
-    with rasterio.open(path) as ds:
+    with warnings.catch_warnings():
+        # a picture has no geotransform: refused below with a message of ours, not GDAL's
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+        ds = rasterio.open(path)
+    with ds:
+        if ds.driver in PICTURE_DRIVERS or (ds.crs is None and ds.transform.is_identity):
+            raise ValueError(
+                f"a {ds.driver} raster without georeferencing (no CRS, no geotransform) is a "
+                "picture, not a DEM: give a GeoTIFF or DTED file"
+            )
+        if ds.width * ds.height > DEM_MAX_POSTS:
+            raise ValueError(
+                f"{ds.width} x {ds.height} posts would need about "
+                f"{ds.width * ds.height * 40 / 2**30:.3g} GiB; at most {DEM_MAX_POSTS:.3g} posts"
+            )
         band = ds.read(1, masked=True)
         tr = ds.transform
         crs = ds.crs
