@@ -9,6 +9,7 @@ Every command gets that handling from ``NoeGroup``: a command added with ``@app.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -150,6 +151,21 @@ def check(
     )
 
 
+def make_out_dir(path: Path, what: str) -> None:
+    """Create the output folder before any work, or refuse (exit 2) naming ``what``."""
+    from noeflight.scenario.errors import ScenarioError
+
+    if path.exists() and not path.is_dir():
+        raise ScenarioError([f"{what}: {path} is a file, not a folder"])
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        why = getattr(exc, "strerror", None) or str(exc)
+        raise ScenarioError([f"{what}: cannot create the folder {path}: {why}"]) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ScenarioError([f"{what}: cannot write into the folder {path}"])
+
+
 DEFAULT_SCENARIO = "fig6"  # cli.md: `noe fly` flies the paper's Fig. 6 example
 
 
@@ -204,12 +220,15 @@ def fly(
     """
     from noeflight.scenario import load_scenario
     from noeflight.sim.loop import fly as fly_scenario
+    from noeflight.sim.result import folder_name
     from noeflight.viz.report import write_outputs
     from noeflight.viz.terminal import FlightProgress, print_summary
 
     times = _parse_snapshots(snapshots)
     loaded = load_scenario(scenario, overrides=set_ or (), seed=seed)
-    out_dir = out if out is not None else Path("noe-out") / loaded.name
+    # The default folder comes from the name made safe: it never leaves ./noe-out.
+    out_dir = out if out is not None else Path("noe-out") / folder_name(loaded.name)
+    make_out_dir(out_dir, "--out" if out is not None else f"{loaded.source}: name")
     with FlightProgress(loaded.name, quiet=quiet) as progress:
         result = fly_scenario(loaded, snapshots=times, progress=progress.update)
     result.save(out_dir)
@@ -247,11 +266,17 @@ def report(
     movie: Annotated[bool, typer.Option("--movie", help="Also render the movie.")] = False,
 ) -> None:
     """Make the pictures and report.html of a saved flight folder again."""
+    from noeflight.scenario import load_scenario
     from noeflight.scenario.errors import ScenarioError
     from noeflight.viz.report import report_from_dir
 
+    if not flight_dir.is_dir():
+        raise ScenarioError([f"{flight_dir}: not a folder (give a flight folder of `noe fly`)"])
     if not (flight_dir / "summary.json").is_file():
         raise ScenarioError([f"{flight_dir}: not a flight folder (no summary.json)"])
+    scenario_file = flight_dir / "scenario.toml"
+    if scenario_file.is_file():  # its problems named by its own path (a missing one below)
+        load_scenario(str(scenario_file))
     report_from_dir(flight_dir, movie=movie)
     typer.echo(f"{flight_dir}: report written to {flight_dir / 'report.html'}")
 

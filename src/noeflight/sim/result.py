@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,8 @@ SUMMARY_FILE = "summary.json"
 LOG_FILE = "log.parquet"
 SCENARIO_FILE = "scenario.toml"
 SNAPSHOT_FILE = "snapshots.npz"
+# log.parquet columns that cli.md promises (and the pictures draw)
+REQUIRED_LOG_COLUMNS = ("t_s", "north_m", "east_m", "h_m", "h_agl_m", "speed_mps", "mode")
 
 
 @dataclass(frozen=True)
@@ -86,26 +89,17 @@ class FlightResult:
 
     @classmethod
     def load(cls, out_dir: Path) -> FlightResult:
+        """The flight saved in ``out_dir``. A folder that is not a whole flight folder (a file
+        missing, unreadable or damaged) raises ``ScenarioError`` naming the file."""
         out_dir = Path(out_dir)
-        summary = json.loads((out_dir / SUMMARY_FILE).read_text())
-        log = pq.read_table(out_dir / LOG_FILE)
-        scenario_toml = (out_dir / SCENARIO_FILE).read_text()
+        summary = _read_summary(out_dir / SUMMARY_FILE)
+        log = _read_log(out_dir / LOG_FILE)
+        scenario_toml = _read_text(out_dir / SCENARIO_FILE)
         events = [Event(e["t"], e["kind"], e.get("detail", "")) for e in summary["events"]]
         snapshots = []
         snap_path = out_dir / SNAPSHOT_FILE
         if snap_path.exists():
-            with np.load(snap_path) as z:
-                for i in range(int(z["n"])):
-                    snapshots.append(
-                        Snapshot(
-                            t=float(z[f"t_{i}"]),
-                            range_image=z[f"range_{i}"],
-                            db_heights=z[f"dbh_{i}"],
-                            db_seen=z[f"dbs_{i}"],
-                            db_origin_ne=tuple(z[f"dbo_{i}"].tolist()),
-                            p_W=z[f"p_{i}"],
-                        )
-                    )
+            snapshots = _read_snapshots(snap_path)
         return cls(
             scenario_name=summary["scenario"],
             scenario_toml=scenario_toml,
@@ -114,6 +108,93 @@ class FlightResult:
             summary=summary,
             snapshots=snapshots,
         )
+
+
+def _damaged(path: Path, why: str) -> Exception:
+    from noeflight.scenario.errors import ScenarioError
+
+    return ScenarioError([f"{path}: {why} (not a flight folder written by `noe fly`?)"])
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise _damaged(path, "missing") from None
+    except OSError as exc:
+        raise _damaged(path, f"cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise _damaged(path, f"not UTF-8 text (byte {exc.start})") from None
+
+
+def _read_summary(path: Path) -> dict:
+    try:
+        summary = json.loads(_read_text(path))
+    except (ValueError, RecursionError) as exc:
+        raise _damaged(path, f"not valid JSON: {str(exc)[:80]}") from None
+    if not isinstance(summary, dict):
+        raise _damaged(path, "not a JSON object")
+    if not isinstance(summary.get("scenario"), str):
+        raise _damaged(path, "no scenario name (key `scenario`)")
+    events = summary.get("events")
+    ok = isinstance(events, list) and all(
+        isinstance(e, dict)
+        and isinstance(e.get("t"), int | float)
+        and not isinstance(e.get("t"), bool)
+        and isinstance(e.get("kind"), str)
+        for e in events
+    )
+    if not ok:
+        raise _damaged(path, "key `events` is not a list of {t, kind, detail}")
+    return summary
+
+
+def _read_log(path: Path) -> pa.Table:
+    if not path.is_file():
+        raise _damaged(path, "missing")
+    try:
+        log = pq.read_table(path)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise _damaged(path, f"not a readable Parquet file: {str(exc)[:80]}") from None
+    missing = [c for c in REQUIRED_LOG_COLUMNS if c not in log.column_names]
+    if missing:
+        raise _damaged(path, f"no column {', '.join(missing)}")
+    return log
+
+
+# A folder name from any scenario name: letters, digits, '.', '_' and '-' kept, anything else
+# (a path separator, NUL, a space) replaced by '_', no leading dot (no '..', no hidden
+# folder), at most FOLDER_NAME_MAX characters (a file name may have 255 bytes).
+FOLDER_NAME_MAX = 100
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
+
+
+def folder_name(name: str) -> str:
+    """The output folder a scenario name gives (``noe fly`` writes ``./noe-out/<this>/``):
+    ``"../../escape"`` -> ``"escape"``, ``"/etc"`` -> ``"etc"``; never empty, never a path."""
+    text = _UNSAFE.sub("_", name)
+    text = re.sub(r"_+", "_", text).strip("._-")[:FOLDER_NAME_MAX].rstrip("._-")
+    return text or "scenario"
+
+
+def _read_snapshots(snap_path: Path) -> list[Snapshot]:
+    snapshots = []
+    try:
+        with np.load(snap_path) as z:
+            for i in range(int(z["n"])):
+                snapshots.append(
+                    Snapshot(
+                        t=float(z[f"t_{i}"]),
+                        range_image=z[f"range_{i}"],
+                        db_heights=z[f"dbh_{i}"],
+                        db_seen=z[f"dbs_{i}"],
+                        db_origin_ne=tuple(z[f"dbo_{i}"].tolist()),
+                        p_W=z[f"p_{i}"],
+                    )
+                )
+    except (OSError, ValueError, KeyError, EOFError) as exc:
+        raise _damaged(snap_path, f"not a readable snapshot file: {str(exc)[:80]}") from None
+    return snapshots
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
