@@ -53,15 +53,46 @@ def row_cells(g: GroupStats) -> list[str]:
     ]
 
 
-def rich_table(stats: list[GroupStats], title: str):
-    from rich.table import Table
+# Below this console width the table numbers the cases and lists their labels under it, so
+# that the columns a reader compares fit (80 columns) and no label is cut short ("guida…").
+# "climbed": climbed over; "clr m": the worst flight's minimum clearance.
+NARROW_WIDTH = 140
+NARROW_HEADERS = ("#", "n", "fail", "reached", "collided", "climbed", "clr m")
 
-    t = Table(title=title)
-    for h in HEADERS:
-        t.add_column(h, justify="left" if h == "case" else "right")
-    for g in stats:
-        t.add_row(*row_cells(g))
-    return t
+
+def rich_table(stats: list[GroupStats], title: str, width: int | None = None):
+    """The per-case table for the console; ``width`` (default: the terminal's) below
+    ``NARROW_WIDTH`` gives the narrow form (case numbers, then ``#: label`` lines)."""
+    import shutil
+
+    from rich import box
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    if width is None:
+        width = shutil.get_terminal_size((80, 24)).columns
+    narrow = width < NARROW_WIDTH
+    # narrow: no vertical rules (SIMPLE_HEAD), so a rate and its interval stay on one line
+    t = Table(title=title, box=box.SIMPLE_HEAD if narrow else box.HEAVY_HEAD, pad_edge=not narrow)
+    for h in NARROW_HEADERS if narrow else HEADERS:
+        left = h in ("case", "#")
+        rate = h in ("reached", "collided", "climbed")
+        t.add_column(
+            h,
+            justify="left" if left else "right",
+            overflow="fold",
+            min_width=len("100% [44%, 100%]") if narrow and rate else None,
+        )
+    for i, g in enumerate(stats):
+        cells = row_cells(g)
+        if narrow:
+            cells = [str(i), *cells[1:6], _m(g.min_clearance_min_m)]
+        t.add_row(*cells)
+    if not narrow:
+        return t
+    legend = Text("\n".join(f"{i}: {g.label}" for i, g in enumerate(stats)), overflow="fold")
+    return Group(t, legend)
 
 
 def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1) -> str:
@@ -105,15 +136,28 @@ def plot_against(key: str, stats: list[GroupStats], path: Path) -> Path:
         lo = np.array([r.interval[0] for r in rates])
         hi = np.array([r.interval[1] for r in rates])
         label = "climbed over" if name == "contour" else name
-        ax_r.errorbar(x, p, yerr=[p - lo, hi - p], marker="o", capsize=4, color=colour, label=label)
+        # rounding can put an interval end a few ulps inside the rate: no negative bar
+        yerr = [np.maximum(p - lo, 0.0), np.maximum(hi - p, 0.0)]
+        # categories (a law, a file) are not joined by a line: there is nothing between them
+        ax_r.errorbar(
+            x,
+            p,
+            yerr=yerr,
+            marker="o",
+            capsize=4,
+            color=colour,
+            label=label,
+            linestyle="-" if numeric else "none",
+        )
     ax_r.set_ylim(-0.03, 1.03)
     ax_r.set_ylabel("rate (95 % Wilson)")
     ax_r.legend(loc="best")
     ax_r.grid(alpha=0.3)
     mean_c = np.array([g.min_clearance_mean_m for g in stats])
     min_c = np.array([g.min_clearance_min_m for g in stats])
-    ax_c.plot(x, mean_c, marker="o", label="min clearance, mean over flights")
-    ax_c.plot(x, min_c, marker="v", label="min clearance, worst flight")
+    style = "-" if numeric else "none"
+    ax_c.plot(x, mean_c, marker="o", linestyle=style, label="min clearance, mean over flights")
+    ax_c.plot(x, min_c, marker="v", linestyle=style, label="min clearance, worst flight")
     ax_c.axhline(0.0, color="k", lw=0.8)
     ax_c.set_ylabel("clearance (m)")
     ax_c.set_xlabel(key)

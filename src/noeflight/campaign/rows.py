@@ -5,7 +5,9 @@ Storage (why this way)
 Each finished flight is written as its own one-row Parquet file ``DIR/rows/<flight_id>.parquet``:
 written under a temporary name in the same folder, then renamed (``os.replace``, atomic on
 POSIX). A kill (even SIGKILL) at any moment leaves either the complete row file or none, plus
-at worst a ``*.tmp`` file that is ignored and removed on the next start. The row files are the
+at worst a ``*.tmp`` file that is ignored and removed on the next start. A row file that cannot
+be read back (damaged on disk) is renamed ``*.parquet.corrupt``, named in a message, and its
+flight is flown again. The row files are the
 truth; ``results.parquet`` is rebuilt from them (in memory) and rewritten the same atomic way
 after every flight, so it is always a complete, readable table of the flights finished so far.
 An append log was rejected: Parquet cannot be appended to in place, and a JSON-lines log would
@@ -38,6 +40,7 @@ RESULTS_FILE = "results.parquet"
 ROWS_DIR = "rows"
 ROW_SUFFIX = ".parquet"
 TMP_SUFFIX = ".tmp"
+CORRUPT_SUFFIX = ".corrupt"  # an unreadable row file, set aside on resume
 COUNTS_PREFIX = "counts_"
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
@@ -72,6 +75,10 @@ def _atomic_write_table(table: pa.Table, path: Path) -> None:
     os.close(fd)
     try:
         pq.write_table(table, tmp)
+        # mkstemp makes the file private (0600); give it the mode an ordinary write would
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -102,6 +109,15 @@ def combine(rows: list[dict]) -> pa.Table:
     return pa.Table.from_pylist(filled)
 
 
+def _read_row(path: Path) -> dict | None:
+    """The one row of a row file, or None when the file is not a readable one-row table."""
+    try:
+        rows = pq.read_table(path).to_pylist()
+    except (pa.ArrowException, OSError, ValueError):
+        return None
+    return rows[0] if len(rows) == 1 and isinstance(rows[0], dict) else None
+
+
 class RowStore:
     """The rows of one campaign folder: loads what is there, adds rows atomically."""
 
@@ -111,6 +127,7 @@ class RowStore:
         self.rows_dir.mkdir(parents=True, exist_ok=True)
         self.results_path = self.out_dir / RESULTS_FILE
         self.rows: dict[str, dict] = {}
+        self.set_aside: list[Path] = []  # unreadable row files renamed *.corrupt by _load
         self._load()
 
     def _load(self) -> None:
@@ -119,7 +136,13 @@ class RowStore:
         for tmp in self.out_dir.glob(f"{RESULTS_FILE}*{TMP_SUFFIX}"):
             tmp.unlink(missing_ok=True)
         for f in sorted(self.rows_dir.glob(f"*{ROW_SUFFIX}")):
-            row = pq.read_table(f).to_pylist()[0]
+            row = _read_row(f)
+            if row is None or row.get("flight_id") != f.name.removesuffix(ROW_SUFFIX):
+                # damaged (a disk error, a hand edit): kept for a look, its flight flown again
+                aside = f.with_name(f.name + CORRUPT_SUFFIX)
+                os.replace(f, aside)
+                self.set_aside.append(aside)
+                continue
             self.rows[row["flight_id"]] = row
 
     def __contains__(self, fid: str) -> bool:

@@ -318,7 +318,7 @@ class CampaignResult:
         from rich.console import Console
 
         console = console or Console()
-        console.print(report.rich_table(self.cases, f"campaign {self.spec.name}"))
+        console.print(report.rich_table(self.cases, f"campaign {self.spec.name}", console.width))
 
 
 def run_campaign(
@@ -341,9 +341,22 @@ def run_campaign(
     """
     spec = load_spec(spec_path)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError([f"--out: {out} is a file, not a folder"])
     planned = plan(spec, out, resolver, keep_flights)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:
+        why = getattr(exc, "strerror", None) or str(exc)
+        raise ScenarioError([f"--out: cannot create the folder {out}: {why}"]) from None
     store = RowStore(out)
+    for aside in store.set_aside:
+        print(
+            f"{aside.with_suffix('')}: not a readable row; set aside as {aside.name}, "
+            "its flight is flown again",
+            file=sys.stderr,
+            flush=True,
+        )
     ids = {pf.task.flight_id for pf in planned}
 
     def wanted(pf: PlannedFlight) -> bool:

@@ -29,6 +29,10 @@ from noeflight.scenario.errors import ScenarioError
 _SET_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
 _KNOWN_KEYS = ("name", "description", "base", "files", "flights_per_case", "sweep")
 DEFAULT_FLIGHTS_PER_CASE = 1  # a spec without flights_per_case flies each case once
+# Bounds (issue 10), checked before anything is planned: a campaign is flown on a few machines
+# in hours to days (a flight takes seconds to a minute), and its plan and rows live in memory.
+MAX_FLIGHTS_PER_CASE = 10_000
+MAX_FLIGHTS = 100_000  # cases x flights_per_case
 FILE_KEY = "file"  # the column (and case value) that names the scenario file of a files spec
 
 
@@ -200,6 +204,11 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
         n = DEFAULT_FLIGHTS_PER_CASE
     elif n < 1:
         problems.append(f"{fname}: flights_per_case: must be at least 1")
+    elif n > MAX_FLIGHTS_PER_CASE:
+        problems.append(
+            f"{fname}: flights_per_case: {n} is more than the {MAX_FLIGHTS_PER_CASE} allowed"
+        )
+        n = DEFAULT_FLIGHTS_PER_CASE
 
     sweep: list[tuple[str, tuple[object, ...]]] = []
     raw_sweep = raw.get("sweep", {})
@@ -229,6 +238,15 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
             seen.append(v)
         sweep.append((key, tuple(vals)))
 
+    n_cases = max(1, len(sources)) * math.prod(len(v) for _, v in sweep)
+    if not problems and n_cases * n > MAX_FLIGHTS:
+        sizes = " x ".join(str(len(v)) for _, v in sweep) or "1"
+        problems.append(
+            f"{fname}: sweep: {n_cases} cases ({sizes} values"
+            + (f" x {len(sources)} files" if uses_files else "")
+            + f") x {n} flights_per_case = {n_cases * n} flights, more than the "
+            f"{MAX_FLIGHTS} a campaign may plan"
+        )
     if problems:
         raise ScenarioError(problems)
     return CampaignSpec(

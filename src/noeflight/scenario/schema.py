@@ -161,6 +161,8 @@ def _ordered_range(value: tuple[float, float]) -> tuple[float, float]:
 Range = Annotated[
     tuple[Real, Real], BeforeValidator(_scalar_to_range), AfterValidator(_ordered_range)
 ]
+
+
 def bounded_range(lo: float, hi: float) -> Any:
     """A range ``[a, b]`` (or one number) whose ends lie in [lo, hi]."""
     return Annotated[
@@ -860,6 +862,7 @@ def _bound_text(node: dict[str, Any]) -> str | None:
     hi = node.get("maximum", node.get("exclusiveMaximum"))
     left = "(" if "exclusiveMinimum" in node else "["
     right = ")" if "exclusiveMaximum" in node else "]"
+
     def show(v: float | None, inf: str) -> str:
         return inf if v is None else (str(v) if isinstance(v, int) else f"{v:g}")
 
