@@ -68,6 +68,54 @@ EXTREMES: tuple[Any, ...] = (
 
 OUTCOMES = ("accepted", "refused", "traceback", "crash", "hang")
 
+# Keys of the tables every scenario has (given or by default), tried as often as the file's
+# own leaves: these reach the sensor, the guidance, the autopilot and the loop.
+TABLE_KEYS = (
+    "seed",
+    "flight.speed_kt",
+    "flight.clearance_ft",
+    "flight.heading_deg",
+    "flight.max_time_s",
+    "flight.start",
+    "route.goal_radius_m",
+    "route.waypoints",
+    "sim.base_rate_hz",
+    "sim.log_rate_hz",
+    "terrain.prior_posting_m",
+    "terrain.elevation_m",
+    "sensor.pixels",
+    "sensor.fov_deg",
+    "sensor.rate_hz",
+    "sensor.max_range_m",
+    "sensor.noise_m",
+    "sensor.look_down_deg",
+    "sensor.mount_forward_m",
+    "guidance.rate_hz",
+    "guidance.reference_lookahead_s",
+    "guidance.range_map_sector_deg",
+    "guidance.range_map_step_deg",
+    "guidance.range_map_max_m",
+    "guidance.obstacle_rise_m",
+    "guidance.safety_margin_m",
+    "guidance.max_deviation_deg",
+    "guidance.search_envelope_deg",
+    "guidance.max_hover_turns",
+    "guidance.turning_point_jump_m",
+    "guidance.profile_lookahead_s",
+    "guidance.max_climb_rate_mps",
+    "guidance.stop_decel_mps2",
+    "guidance.gamma_window_s",
+    "autopilot.tau_v_s",
+    "autopilot.k_r",
+    "autopilot.a_max_mps2",
+    "autopilot.phi_max_deg",
+    "autopilot.slow_rate_hz",
+    "autopilot.fast_rate_hz",
+    "autopilot.lag_speedup",
+    "autopilot.attitude_ref_omega_rad_s",
+    "autopilot.hover_turn_rate_deg_s",
+)
+
 
 @dataclasses.dataclass
 class Case:
@@ -103,6 +151,19 @@ def _leaves(node: Any, path: tuple = ()) -> list[tuple]:
     return out
 
 
+_MISSING = object()
+
+
+def _get_in(doc: Any, path: tuple) -> Any:
+    node = doc
+    for p in path:
+        try:
+            node = node[p]
+        except (KeyError, IndexError, TypeError):
+            return _MISSING
+    return node
+
+
 def _set_in(doc: Any, path: tuple, value: Any) -> None:
     node = doc
     for p in path[:-1]:
@@ -123,10 +184,13 @@ def _set_key(path: tuple) -> str:
 
 
 def _set_value(value: Any) -> str:
-    if value == _BIG:
-        return BIG_INT
+    """The value in TOML, on one line (as it is typed after ``--set KEY=``)."""
     if isinstance(value, str):
-        return f'"{value}"'
+        return BIG_INT if value == _BIG else f'"{value}"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_set_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_set_value(v)}" for k, v in value.items()) + "}"
     return tomli_w.dumps({"v": value}).removeprefix("v = ").strip()
 
 
@@ -157,9 +221,12 @@ def mutate_scenario(rng: random.Random, kind: str) -> Case:
     if r < 0.12:
         what, text = _text_damage(rng, raw_text)
         return Case(kind, f"{base.stem}: {what}", text, extra)
-    path = rng.choice(_leaves(doc))
-    value = rng.choice(EXTREMES)
-    if r < 0.35:  # through --set
+    if rng.random() < 0.5:
+        path = tuple(rng.choice(TABLE_KEYS).split("."))
+    else:
+        path = rng.choice(_leaves(doc))
+    value = _BIG if rng.random() < 0.03 else rng.choice([v for v in EXTREMES if v != _BIG])
+    if r < 0.35 or _get_in(doc, path) is _MISSING:  # through --set (a key the file lacks)
         arg = f"{_set_key(path)}={_set_value(value)}"
         # the flight's max_time_s comes first so that a --set of it is the one that counts
         return Case(kind, f"{base.stem}: --set {arg[:60]}", raw_text, [*extra, "--set", arg])
