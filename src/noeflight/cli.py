@@ -222,7 +222,7 @@ def fly(
     from noeflight.sim.loop import fly as fly_scenario
     from noeflight.sim.result import folder_name
     from noeflight.viz.report import write_outputs
-    from noeflight.viz.terminal import FlightProgress, print_summary
+    from noeflight.viz.terminal import FlightProgress, print_summary, stage
 
     times = _parse_snapshots(snapshots)
     loaded = load_scenario(scenario, overrides=set_ or (), seed=seed)
@@ -231,8 +231,18 @@ def fly(
     make_out_dir(out_dir, "--out" if out is not None else f"{loaded.source}: name")
     with FlightProgress(loaded.name, quiet=quiet) as progress:
         result = fly_scenario(loaded, snapshots=times, progress=progress.update)
+        progress.finish(result.summary)
     result.save(out_dir)
-    write_outputs(result, out_dir, movie=movie)
+    end = float(result.summary["flight_time_s"])
+    for t in times:
+        if t > end:  # said even with --quiet: the user asked for it
+            typer.echo(
+                f"--snapshots: {t:g} s is after the flight's end ({end:.1f} s): no snapshot",
+                err=True,
+            )
+    what = "writing the pictures, report.html" + (" and the movie (~30 s)" if movie else "")
+    with stage(what, quiet=quiet):
+        write_outputs(result, out_dir, movie=movie)
     print_summary(result.summary, quiet=quiet)
     if not quiet:
         sm = result.summary
@@ -269,6 +279,7 @@ def report(
     from noeflight.scenario import load_scenario
     from noeflight.scenario.errors import ScenarioError
     from noeflight.viz.report import report_from_dir
+    from noeflight.viz.terminal import stage
 
     if not flight_dir.is_dir():
         raise ScenarioError([f"{flight_dir}: not a folder (give a flight folder of `noe fly`)"])
@@ -277,7 +288,9 @@ def report(
     scenario_file = flight_dir / "scenario.toml"
     if scenario_file.is_file():  # its problems named by its own path (a missing one below)
         load_scenario(str(scenario_file))
-    report_from_dir(flight_dir, movie=movie)
+    what = "writing the pictures, report.html" + (" and the movie (~30 s)" if movie else "")
+    with stage(what):
+        report_from_dir(flight_dir, movie=movie)
     typer.echo(f"{flight_dir}: report written to {flight_dir / 'report.html'}")
 
 

@@ -25,7 +25,13 @@ from pydantic import BaseModel, ValidationError
 
 from noeflight.scenario.builtin import BUILTIN_SUFFIX, builtin_names, builtin_path
 from noeflight.scenario.errors import ScenarioError
-from noeflight.scenario.schema import REGION_KINDS, TERRAIN_KINDS, Scenario
+from noeflight.scenario.schema import (
+    CROWN_BASE_FRACTION,
+    EAVE_FRACTION,
+    REGION_KINDS,
+    TERRAIN_KINDS,
+    Scenario,
+)
 
 Loc = tuple[str | int, ...]
 Override = str | tuple[str, Any]  # "KEY=VALUE" (VALUE is TOML) or (KEY, value already parsed)
@@ -438,7 +444,8 @@ def scenario_from_dict(
 # ---------------------------------------------------------------------------------------------
 _DUMP_HEADER = (
     "# noeflight scenario {name!r}: every key, with the defaults made explicit\n"
-    "# (see docs/scenarios.md). Edit and fly with `noe fly FILE`.\n"
+    "# (a tree's crown_base_m and a house's eave_height_m only where they differ from\n"
+    "# 0.3 and 0.6 x height_m; see docs/scenarios.md). Edit and fly with `noe fly FILE`.\n"
 )
 
 
@@ -459,6 +466,23 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     return {
         k: kind_first(v) for k, v in data.items() if not (isinstance(v, tuple | list) and not v)
     }
+
+
+# Derived defaults of objects: (array, key, fraction of height_m). A value that follows its rule
+# is left to it in the dump (it loads back the same float), so `noe scenarios show` prints no
+# 0.3 x 12 = 3.5999999999999996; a value given otherwise is written.
+_DERIVED = (
+    ("tree", "crown_base_m", CROWN_BASE_FRACTION),
+    ("house", "eave_height_m", EAVE_FRACTION),
+)
+
+
+def _without_derived(data: dict[str, Any]) -> dict[str, Any]:
+    for array, key, fraction in _DERIVED:
+        for item in data.get(array, ()):
+            if key in item and item[key] == fraction * item["height_m"]:
+                del item[key]
+    return data
 
 
 def _is_flat_array(value: Any) -> bool:
@@ -492,7 +516,7 @@ def dump_scenario(scenario: Scenario) -> str:
 
     Tables and arrays of tables are written in the schema's order, each value through
     tomli-w (numeric arrays such as points and ranges on one line)."""
-    data = scenario_to_dict(scenario)
+    data = _without_derived(scenario_to_dict(scenario))
     lines = [_DUMP_HEADER.format(name=scenario.name)]
     sections: list[tuple[str, dict[str, Any]]] = []
     for key, value in data.items():

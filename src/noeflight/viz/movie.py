@@ -25,7 +25,7 @@ from matplotlib.patches import Circle  # noqa: E402
 
 from .params import VizParams  # noqa: E402
 from .scene import Scene  # noqa: E402
-from .topview import draw_topview  # noqa: E402
+from .topview import DECISION_MARKERS_ZORDER, ROTOR_RINGS_ZORDER, draw_topview  # noqa: E402
 from .track import cumulative_distance  # noqa: E402
 
 FFMPEG = "ffmpeg"
@@ -67,6 +67,17 @@ def write_movie(result, scene: Scene, path, params: VizParams | None = None) -> 
     map_box = (0.1, 0.38, 0.88, 0.56)  # figure fractions: the map above the profile
     ax.set_position(map_box)
     ax.get_legend().remove()
+    # The movie shows the flight so far, not its future: the whole flown track, the rotor
+    # rings along it and the decision markers of the top view are replaced by a track that
+    # grows frame by frame (the decision in force is in the title).
+    track = next(ln for ln in ax.get_lines() if ln.get_label() == "flown track")
+    track.set_data([], [])
+    for artist in list(ax.collections):
+        if artist.get_zorder() == ROTOR_RINGS_ZORDER:
+            artist.remove()
+    for ln in list(ax.get_lines()):
+        if ln.get_zorder() == DECISION_MARKERS_ZORDER:
+            ln.remove()
     ax.set_xlabel("east (m)", fontsize=8, labelpad=1)
     ax.set_ylabel("north (m)", fontsize=8, labelpad=1)
     ax.tick_params(labelsize=7)
@@ -102,6 +113,7 @@ def write_movie(result, scene: Scene, path, params: VizParams | None = None) -> 
                 [n[i], n[i] + 2 * rotor_r * np.cos(psi[i])],
             )
             dot.set_data([d[i]], [h[i]])
+            track.set_data(e[: i + 1], n[: i + 1])
             ax.set_title(f"t = {t[i]:6.1f} s   {str(modes[i]).replace('_', ' ')}", fontsize=9)
             fig.canvas.draw()
             buf = np.asarray(fig.canvas.buffer_rgba())

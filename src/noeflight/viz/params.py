@@ -45,6 +45,8 @@ class VizParams:
     topview_min_height_in: float = 4.0
     plot_size_in: tuple[float, float] = (10.0, 4.0)  # each time-history plot
     margin_m: float = 40.0  # map margin around the route and the track
+    # obstacles this close to the route and track's box are on the map whole (fig7's group)
+    map_objects_reach_m: float = 100.0
     map_min_aspect: float = 0.4  # the map's shorter side at least this fraction of the longer
     terrain_cell_m: float = 2.0  # top view terrain sampling (the database's cell size)
     terrain_max_cells: int = 600  # per side: coarser cells beyond this
@@ -70,3 +72,5 @@ class VizParams:
     movie_fps: int = 20
     movie_max_frames: int = 400
     movie_window_m: float = 160.0  # side of the map window that follows the helicopter
+    # report.html inlines the movie (base64) up to this size, as it inlines every picture
+    movie_inline_max_bytes: int = 50 * 2**20

@@ -172,7 +172,16 @@ def build_report_html(
     else:
         parts.append("<p>None requested (<code>--snapshots T1,T2,...</code>).</p>")
     if movie is not None:
-        parts.append(f'<h2>Flythrough</h2><video src="{movie.name}" controls width="640"></video>')
+        # inline, as every picture is, so the page stays whole when it is moved or mailed alone
+        size = movie.stat().st_size
+        if size <= params.movie_inline_max_bytes:
+            data = base64.b64encode(movie.read_bytes()).decode("ascii")
+            src = f"data:video/mp4;base64,{data}"
+            note = ""
+        else:
+            src = movie.name
+            note = f"<p>({size / 2**20:.0f} MB: not inlined; {movie.name} beside this page)</p>"
+        parts.append(f'<h2>Flythrough</h2><video src="{src}" controls width="640"></video>{note}')
     parts += [
         '<h2 id="events">Events</h2>',
         "<table><tr><th>t (s)</th><th>kind</th><th>detail</th></tr>",

@@ -14,6 +14,7 @@ The CLI wires it::
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 from rich.console import Console
@@ -74,13 +75,22 @@ class FlightProgress:
                 self._task, completed=self.t_s, total=self.max_time_s, decisions=self.decisions
             )
 
+    def finish(self, summary: dict) -> None:
+        """The flight's own summary: its ``wall_time_s`` is the one wall time printed (the
+        line at the end and the table show the same number)."""
+        wall = summary.get("wall_time_s")
+        if isinstance(wall, int | float):
+            self.wall_s = float(wall)
+
+    wall_s: float | None = None
+
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._progress is not None:
             self._progress.stop()
             self._progress = None
         if self.quiet or self.live:
             return
-        wall = time.perf_counter() - self._wall0
+        wall = self.wall_s if self.wall_s is not None else time.perf_counter() - self._wall0
         status = "failed" if exc_type is not None else "done"
         self.console.print(
             f"{self.name}: {status}, {self.t_s:.1f} s simulated, {self.decisions} decisions, "
@@ -121,6 +131,24 @@ def summary_table(summary: dict) -> Table:
     if counts:
         table.add_row("events", ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     return table
+
+
+@contextlib.contextmanager
+def stage(what: str, *, quiet: bool = False, console: Console | None = None):
+    """Say what is being done while it takes a while (the pictures, the movie): a spinner on
+    a terminal, one line otherwise, nothing when quiet; then how long it took."""
+    console = console or Console()
+    t0 = time.perf_counter()
+    if quiet:
+        yield
+        return
+    if console.is_terminal:
+        with console.status(f"{what} ..."):
+            yield
+    else:
+        console.print(f"{what} ...", highlight=False, soft_wrap=True)
+        yield
+    console.print(f"{what}: done in {time.perf_counter() - t0:.1f} s", highlight=False)
 
 
 def print_summary(summary: dict, *, quiet: bool = False, console: Console | None = None) -> None:

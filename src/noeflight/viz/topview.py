@@ -85,6 +85,24 @@ def _map_figure(width_m: float, height_m: float, params: VizParams):
     return fig, ax
 
 
+def objects_outline_ne(scene: Scene) -> np.ndarray:
+    """Points [n, e] on the outline of every tree crown, house and pole of the scene (the four
+    extreme points of a circle, the corners of a footprint)."""
+    pts = []
+    for tr in scene.trees:
+        r = tr.crown_radius_m
+        pts += [(tr.n - r, tr.e), (tr.n + r, tr.e), (tr.n, tr.e - r), (tr.n, tr.e + r)]
+    for h in scene.houses:
+        pts += [tuple(c) for c in h.footprint_ne()]
+    pts += [(p.n, p.e) for p in scene.poles]
+    return np.asarray(pts, dtype=float).reshape(-1, 2)
+
+
+# Layers the movie takes out of the top view (it draws the flight so far instead)
+ROTOR_RINGS_ZORDER = 4
+DECISION_MARKERS_ZORDER = 7
+
+
 def draw_topview(result, scene: Scene, params: VizParams | None = None):
     """The top view of one flight: returns (fig, ax). Draws from the result and scene only."""
     params = params or VizParams()
@@ -92,7 +110,15 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None):
     n = result.column("north_m")
     e = result.column("east_m")
     ok = np.isfinite(n) & np.isfinite(e)
-    bounds = map_bounds(scene.route_ne, n, e, params.margin_m, params.map_min_aspect)
+    bounds = map_bounds(
+        scene.route_ne,
+        n,
+        e,
+        params.margin_m,
+        params.map_min_aspect,
+        objects_outline_ne(scene),
+        params.map_objects_reach_m,
+    )
     n_min, n_max, e_min, e_max = bounds
     fig, ax = _map_figure(e_max - e_min, n_max - n_min, params)
 
@@ -164,7 +190,11 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None):
         discs = [Circle((x, y), rotor_r) for x, y in zip(de, dn, strict=True)]
         ax.add_collection(
             PatchCollection(
-                discs, facecolor="none", edgecolor=ROTOR_COLOUR, linewidth=0.7, zorder=4
+                discs,
+                facecolor="none",
+                edgecolor=ROTOR_COLOUR,
+                linewidth=0.7,
+                zorder=ROTOR_RINGS_ZORDER,
             )
         )
         # Flown track
@@ -217,7 +247,7 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None):
                 mew=0.6,
                 ms=7,
             )
-            ax.plot(ee, en, zorder=7, **style)
+            ax.plot(ee, en, zorder=DECISION_MARKERS_ZORDER, **style)
             handles.append(Line2D([], [], label=f"{kind.replace('_', ' ')} ({len(ts)})", **style))
 
     ax.set_xlim(e_min, e_max)

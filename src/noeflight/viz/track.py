@@ -33,13 +33,31 @@ def mode_segments(t: np.ndarray, modes) -> list[tuple[str, float, float]]:
 
 
 def map_bounds(
-    route_ne: np.ndarray, n: np.ndarray, e: np.ndarray, margin_m: float, min_aspect: float
+    route_ne: np.ndarray,
+    n: np.ndarray,
+    e: np.ndarray,
+    margin_m: float,
+    min_aspect: float,
+    objects_ne: np.ndarray | None = None,
+    objects_reach_m: float = 0.0,
 ) -> tuple[float, float, float, float]:
     """(n_min, n_max, e_min, e_max) holding the route and the finite track with a margin,
     widened about its centre so that neither side is below ``min_aspect`` of the other (a
-    straight route would otherwise give a sliver of a map)."""
+    straight route would otherwise give a sliver of a map). ``objects_ne`` (points of the
+    obstacles' outlines) within ``objects_reach_m`` of the route and track's box are held too,
+    so that a group of trees the flight went round is not cut at the map's edge."""
     nn = np.concatenate([route_ne[:, 0], n[np.isfinite(n)]])
     ee = np.concatenate([route_ne[:, 1], e[np.isfinite(e)]])
+    if objects_ne is not None and len(objects_ne):
+        pts = np.asarray(objects_ne, dtype=float).reshape(-1, 2)
+        near = (
+            (pts[:, 0] >= nn.min() - objects_reach_m)
+            & (pts[:, 0] <= nn.max() + objects_reach_m)
+            & (pts[:, 1] >= ee.min() - objects_reach_m)
+            & (pts[:, 1] <= ee.max() + objects_reach_m)
+        )
+        nn = np.concatenate([nn, pts[near, 0]])
+        ee = np.concatenate([ee, pts[near, 1]])
     n0, n1 = nn.min() - margin_m, nn.max() + margin_m
     e0, e1 = ee.min() - margin_m, ee.max() + margin_m
     side = min_aspect * max(n1 - n0, e1 - e0)
