@@ -128,3 +128,41 @@ def test_a_blank_page_fails_the_same_check(tmp_path):
 def test_report_size_is_reasonable(page):
     _, report, _ = page
     assert report.stat().st_size < 15e6
+
+
+# Appended to a copy of the page: the document's scroll width against the window's, and any
+# element (outside the scrolling table and pre boxes) whose right edge passes the window.
+WIDTH_PROBE = """<script>
+setTimeout(function () {
+  var W = document.documentElement.clientWidth, wide = [];
+  document.querySelectorAll("body > *").forEach(function (el) {
+    if (el.getBoundingClientRect().right > W + 1) wide.push(el.tagName + "#" + el.id);
+  });
+  document.title = "NOEPROBE" + JSON.stringify({
+    sw: document.documentElement.scrollWidth, cw: W, wide: wide
+  }) + "NOEPROBE";
+}, 3000);
+</script>"""
+
+
+@pytest.mark.slow  # ~5 s: one chromium run
+def test_a_600_px_window_does_not_scroll_sideways(page, tmp_path):
+    out, report, _ = page
+    narrow = out / "narrow.html"
+    text = report.read_text(encoding="utf-8")
+    # a long event detail and a wide summary value: what a real flight's tables hold
+    text = text.replace("</body>", "<table><tr><td>" + "x" * 400 + "</td></tr></table></body>")
+    narrow.write_text(text.replace("</body>", WIDTH_PROBE + "</body>"), encoding="utf-8")
+    r = subprocess.run(
+        [
+            str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu",
+            "--enable-unsafe-swiftshader", "--no-first-run", "--disable-background-networking",
+            f"--user-data-dir={tmp_path / 'ud'}", "--window-size=600,900",
+            f"--virtual-time-budget={VIRTUAL_TIME_MS}", "--dump-dom", narrow.resolve().as_uri(),
+        ],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    m = re.search(r"NOEPROBE(\{.*?\})NOEPROBE", r.stdout, re.S)
+    assert m, r.stderr[-2000:]
+    probe = json.loads(m.group(1).replace("&quot;", '"'))
+    assert probe["sw"] <= probe["cw"] and probe["wide"] == [], probe

@@ -110,3 +110,20 @@ def test_the_top_view_holds_the_obstacles_beside_the_route():
     assert 130.0 <= e1 < 200.0  # widened about its centre to the 0.4 aspect: 141 m
     pts = objects_outline_ne(scene)
     assert pts.shape == (8, 2) and np.isclose(pts[:, 1].max(), 1005.0)
+
+
+def test_the_3d_view_legend_shows_the_white_route_and_altitude_ticks_do_not_crowd():
+    from matplotlib.colors import to_rgb
+
+    from noeflight.viz.view3d import altitude_ticks, figure_3d
+
+    result = synthetic_result()
+    fig = figure_3d(result, scene_from_result(result), VizParams())
+    route = next(t for t in fig.data if t.name == "nominal route")
+    bg = fig.layout.legend.bgcolor
+    grey = [float(v) / 255 for v in bg[bg.index("(") + 1 : bg.index(")")].split(",")[:3]]
+    lum = lambda rgb: 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]  # noqa: E731
+    assert lum(to_rgb(route.line.color)) - lum(grey) > 0.15  # the swatch stands out
+    z = fig.layout.scene.aspectratio.z
+    assert fig.layout.scene.zaxis.nticks == altitude_ticks(z) <= max(2, round(12 * z))
+    assert [altitude_ticks(r) for r in (0.01, 0.1, 0.25, 1.0)] == [2, 2, 3, 8]

@@ -64,8 +64,11 @@ _STYLE = """<style>
 body { font-family: sans-serif; margin: 0 1.5em 2em 1.5em; color: #222; }
 h1 { font-size: 1.4em; margin: 0.6em 0 0.3em 0; }
 h2 { font-size: 1.15em; border-bottom: 1px solid #ccc; margin-top: 1.6em; }
-table { border-collapse: collapse; font-size: 0.9em; }
-td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left; }
+table { border-collapse: collapse; font-size: 0.9em; display: block; max-width: 100%;
+        overflow-x: auto; }
+td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left;
+         overflow-wrap: anywhere; }
+html, body { max-width: 100%; overflow-x: hidden; }
 img { max-width: 100%; }
 pre { background: #f4f4f4; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 #noe-errors { color: #b00; white-space: pre; }

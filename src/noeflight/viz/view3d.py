@@ -38,6 +38,17 @@ GLYPH_TAIL_M = 9.0
 GLYPH_HUB_ABOVE_CG_M = 1.5
 GLYPH_RING_POINTS = 25  # rotor disc rim (closed polygon)
 PLAYBACK_FRAME_MS = 80  # frame duration of the Play button
+LEGEND_BGCOLOR = "rgba(200,200,200,0.85)"
+# Altitude ticks per unit of the z axis' aspect ratio (the longest horizontal side is 1): a
+# z axis of ratio 0.1 is about 50 px high in the 640 px view, room for 2 labels of 12 px.
+ALTITUDE_TICKS_PER_RATIO = 12.0
+
+
+def altitude_ticks(z_ratio: float) -> int:
+    """How many altitude ticks fit on a z axis of aspect ratio ``z_ratio`` (2 .. 8)."""
+    return int(min(8, max(2, round(ALTITUDE_TICKS_PER_RATIO * z_ratio))))
+
+
 ROUTE_SAMPLE_M = 5.0  # the route is drawn on the terrain at clearance height, sampled this often
 
 TRACK_HOVER = "t %{customdata:.1f} s<br>N %{y:.1f} E %{x:.1f} h %{z:.1f}<extra></extra>"
@@ -319,11 +330,15 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
             text=f"{result.scenario_name}: 3D view (heights x{params.vertical_exaggeration:g})",
             x=0.01,
         ),
-        legend=dict(x=0.0, y=0.95, bgcolor="rgba(255,255,255,0.7)"),
+        # grey, as the top view's: the white route line must show in its swatch
+        legend=dict(x=0.0, y=0.95, bgcolor=LEGEND_BGCOLOR),
         scene=dict(
             xaxis=dict(title="east (m)", range=[e_min, e_max]),
             yaxis=dict(title="north (m)", range=[n_min, n_max]),
-            zaxis=dict(title="altitude (m)", range=[h_lo, h_hi]),
+            # the altitude axis is short (NOE heights over a km): few ticks, or they overlap
+            zaxis=dict(
+                title="altitude (m)", range=[h_lo, h_hi], nticks=altitude_ticks(span_h / big)
+            ),
             aspectmode="manual",
             aspectratio=dict(x=span_e / big, y=span_n / big, z=max(span_h / big, 0.05)),
             camera=dict(eye=dict(x=-0.55, y=-0.8, z=0.35)),  # low, behind the start
