@@ -49,7 +49,7 @@ REFUSED = [
     ("tree[0].height_m=100000", "--set tree[0].height_m", "less than or equal to 120"),
     ("tree[0].at=[1e7, 0]", "--set tree[0].at", "less than or equal to 50000"),
     ("guidance.search_envelope_deg=1e308", "--set guidance.search_envelope_deg", "180"),
-    ("autopilot.lag_speedup=1e308", "--set autopilot.lag_speedup", "equal to 10"),
+    ("autopilot.lag_speedup=10", "--set autopilot.lag_speedup", "equal to 5"),
 ]
 
 
@@ -98,3 +98,10 @@ def test_an_obstacle_on_the_start_is_refused_before_flying():
     assert line.startswith("fig7.toml: flight.start: the helicopter at the start (10 ft")
     assert "touches an obstacle" in line
     assert not math.isnan(float(line.split("clearance ")[1].split(" m")[0]))
+
+
+def test_the_lag_speedup_range_is_the_autopilots_own():
+    from noeflight.control.autopilot import LAG_SPEEDUP_MAX
+    from noeflight.scenario.schema import AUTOPILOT_CHECKS
+
+    assert AUTOPILOT_CHECKS["lag_speedup"]["le"] == LAG_SPEEDUP_MAX

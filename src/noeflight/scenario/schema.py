@@ -649,7 +649,7 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "fast_omega_rad_s": {"gt": 0, "le": 100},
     "fast_zeta": {"gt": 0, "le": 10},
     "attitude_ref_omega_rad_s": {"gt": 0, "le": 100},
-    "lag_speedup": {"ge": 1, "le": 10},  # the discrete chain is stable for n < 11
+    "lag_speedup": {"ge": 1, "le": 5},  # the autopilot accepts [1, 5] (fast_loop.py)
     "hover_turn_rate_deg_s": {"gt": 0, "le": 360},
     "max_heading_rate_deg_s": {"gt": 0, "le": 360},
 }
