@@ -64,10 +64,12 @@ def test_spacing_kept_from_existing_objects():
 
 
 def test_impossible_request_is_refused():
-    # hexagonal packing bound: at 30 m spacing a 100 x 40 + 40 x 60 L holds at most ~12
+    # at 30 m spacing the 100 x 40 + 40 x 60 L holds at most 16 by the packing bound (more
+    # is refused at once, see below) and ~12 by hexagonal packing; random addition jams
+    # before 15: refused after the whole candidate budget
     with pytest.raises(PlacementError) as err:
-        _place(0, count=40, spacing=30.0)
-    assert err.value.placed < 40 and err.value.attempts == 40 * 1000
+        _place(0, count=15, spacing=30.0)
+    assert err.value.placed < 15 and err.value.attempts == 15 * 1000
 
 
 SCEN = """
@@ -112,11 +114,36 @@ def test_scenario_regions_density_spacing_across_regions_and_seed():
 
 
 def test_scenario_impossible_region_error_line():
-    sc = loads_scenario(SCEN.format(seed=5, poles=400), source="wood.toml")
+    # 200 poles: below the packing bound (210), beyond what random addition reaches
+    sc = loads_scenario(SCEN.format(seed=5, poles=200), source="wood.toml")
     with pytest.raises(ScenarioError) as err:
         build_world(sc)
     (line,) = err.value.problems
-    want = "wood.toml: region[1].count: cannot place 400 poles at min_spacing_m = 8 in the polygon"
+    want = "wood.toml: region[1].count: cannot place 200 poles at min_spacing_m = 8 in the polygon"
     assert line.startswith(want)
-    assert "after 400000 attempts" in line
+    assert "after 200000 attempts" in line
     assert math.isfinite(float(line.split("(placed ")[1].split()[0]))
+
+
+def test_a_count_beyond_the_densest_packing_is_refused_at_once():
+    """A 100 x 100 m square at 10 m spacing: the 5 m discs about the centres lie in the square
+    grown by 5 m, of area at most 10^4 + 400 x 5 + 25 pi = 12 078.5 m^2 (Steiner); times
+    pi / sqrt(12) over 25 pi: floor(139.47) = 139. 140 trees are refused with no draw."""
+    import math
+
+    import numpy as np
+
+    from noeflight.world.placement import PlacementError, packing_bound, place_region
+
+    square = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [0.0, 100.0]])
+    grown = 1e4 + 400 * 5 + 25 * math.pi
+    assert packing_bound(square, 10.0) == math.floor(
+        math.pi / math.sqrt(12) * grown / (25 * math.pi)
+    )
+    assert packing_bound(square, 10.0) == 139
+    assert packing_bound(square, 0.0) == math.inf
+    rng = np.random.default_rng(0)
+    state = rng.bit_generator.state
+    with pytest.raises(PlacementError, match="at most 139 fit"):
+        place_region("tree", square, 140, 10.0, {}, rng)
+    assert rng.bit_generator.state == state  # refused before any draw

@@ -14,6 +14,7 @@ the packing limit are refused although a hand-made arrangement could hold them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -48,13 +49,45 @@ DEFAULT_SIZES: dict[str, dict[str, object]] = {
 
 
 class PlacementError(ValueError):
-    def __init__(self, kind: str, count: int, min_spacing_m: float, placed: int, attempts: int):
+    def __init__(
+        self,
+        kind: str,
+        count: int,
+        min_spacing_m: float,
+        placed: int,
+        attempts: int,
+        most: int | None = None,
+    ):
         self.kind, self.count, self.min_spacing_m = kind, count, min_spacing_m
         self.placed, self.attempts = placed, attempts
+        why = (
+            f"at most {most} fit even packed as densely as discs can be"
+            if most is not None
+            else f"placed {placed} after {attempts} attempts"
+        )
         super().__init__(
             f"cannot place {count} {kind}s at min_spacing_m = {min_spacing_m:g} in the polygon "
-            f"(placed {placed} after {attempts} attempts)"
+            f"({why})"
         )
+
+
+# The densest packing of equal discs in the plane covers pi / sqrt(12) of it (Thue).
+DISC_PACKING_DENSITY = math.pi / math.sqrt(12.0)
+
+
+def packing_bound(polygon: np.ndarray, min_spacing_m: float) -> float:
+    """An upper bound on how many centres ``min_spacing_m`` apart fit in ``polygon``: discs of
+    diameter ``min_spacing_m`` about them do not overlap and lie in the polygon grown by half
+    that, whose area is at most A + P r + pi r^2 (r = half the spacing; Steiner). Infinite
+    for a spacing of 0."""
+    if min_spacing_m <= 0.0:
+        return math.inf
+    r = 0.5 * float(min_spacing_m)
+    area = abs(polygon_area(polygon))
+    closed = np.vstack([polygon, polygon[:1]])
+    perimeter = float(np.hypot(*np.diff(closed, axis=0).T).sum())
+    grown = area + perimeter * r + math.pi * r * r
+    return math.floor(DISC_PACKING_DENSITY * grown / (math.pi * r * r))
 
 
 def polygon_area(polygon) -> float:
@@ -137,6 +170,9 @@ def place_region(
     if kind not in DEFAULT_SIZES:
         raise ValueError(f"unknown region kind {kind!r}")
     poly = np.asarray(polygon, dtype=float)
+    most = packing_bound(poly, min_spacing_m)
+    if count > most:  # refused at once, not after MAX_ATTEMPTS_PER_OBJECT * count candidates
+        raise PlacementError(kind, count, min_spacing_m, 0, 0, most)
     lo = poly.min(axis=0)
     hi = poly.max(axis=0)
     ex = np.zeros((0, 2)) if existing_ne is None else np.asarray(existing_ne, float).reshape(-1, 2)
