@@ -105,3 +105,17 @@ def test_the_lag_speedup_range_is_the_autopilots_own():
     from noeflight.scenario.schema import AUTOPILOT_CHECKS
 
     assert AUTOPILOT_CHECKS["lag_speedup"]["le"] == LAG_SPEEDUP_MAX
+
+
+def test_a_bad_waypoint_is_one_problem_not_also_too_few_waypoints():
+    with pytest.raises(ScenarioError) as err:
+        load_scenario("fig7", ["route.waypoints=[[0, 0], [1e7, 0]]"])
+    assert err.value.problems == [
+        "fig7.toml: --set route.waypoints (at route.waypoints[1][0]): must be less than or "
+        "equal to 50000 (got 10000000.0)"
+    ]
+    with pytest.raises(ScenarioError) as err:  # a short list still says so
+        load_scenario("fig7", ["route.waypoints=[[0, 0]]"])
+    assert err.value.problems == [
+        "fig7.toml: --set route.waypoints: needs at least 2 entries (got 1)"
+    ]

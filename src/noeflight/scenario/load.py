@@ -230,7 +230,13 @@ def _message(err: dict[str, Any], loc: Loc, tag: str | None) -> tuple[Loc, str]:
 
 def _problem_lines(exc: ValidationError, source: str, overridden: dict[str, str]) -> list[str]:
     lines = []
-    for err in exc.errors():
+    errors = exc.errors()
+    inner = {tuple(e["loc"][:k]) for e in errors for k in range(1, len(e["loc"]))}
+    for err in errors:
+        # pydantic counts only the valid elements of an array: a bad waypoint of two also
+        # reads "too few values"; the element's own problem is the one to say
+        if err["type"] == "too_short" and tuple(err["loc"]) in inner:
+            continue
         loc, tag = _strip_tags(tuple(err["loc"]))
         loc, message = _message(err, loc, tag)
         lines.append(f"{source}: {_locate(format_loc(loc), overridden)}: {message}")
