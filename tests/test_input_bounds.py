@@ -119,3 +119,28 @@ def test_a_bad_waypoint_is_one_problem_not_also_too_few_waypoints():
     assert err.value.problems == [
         "fig7.toml: --set route.waypoints: needs at least 2 entries (got 1)"
     ]
+
+
+def test_a_slow_flight_on_an_open_time_limit_is_refused_not_flown_for_days():
+    """0.01 kt (5.1 mm/s) over 400 m: the runner's default limit 2.5 x 400 / 0.005144 + 60
+    = 194 444 s, 54 h of simulated time."""
+    text = 'name = "slow"\n[flight]\nspeed_kt = 0.01\n[route]\nwaypoints = [[0, 0], [400, 0]]\n'
+    with pytest.raises(ScenarioError) as err:
+        build_world(loads_scenario(text, "slow.toml"))
+    (line,) = err.value.problems
+    assert line == (
+        "slow.toml: flight.speed_kt: at 0.01 kt the route (400 m) gives the flight up to "
+        "194444 s, more than the 3600 s of one flight: fly faster, or set flight.max_time_s"
+    )
+
+
+def test_a_log_too_long_for_memory_is_refused_with_its_estimate():
+    sc = load_scenario(
+        "fig7", ["flight.max_time_s=3600", "sim.base_rate_hz=1000", "sim.log_rate_hz=1000"]
+    )
+    with pytest.raises(ScenarioError) as err:
+        build_world(sc)
+    assert err.value.problems == [
+        "fig7.toml: sim.log_rate_hz: 1000 Hz over 3600 s is 3.6e+06 log rows (about 1.17 GiB), "
+        "more than 1e+06"
+    ]

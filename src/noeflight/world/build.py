@@ -256,6 +256,35 @@ def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB" if n >= 2**30 else f"{n / 2**20:.3g} MiB"
 
 
+# A flight's log in memory: ~41 float64 columns and the mode per row (~350 B measured with
+# the growth by doubling). A million rows (~350 MB): 14 h at the default 20 Hz.
+LOG_ROWS_MAX = 1_000_000
+
+
+def duration_problems(scenario, src: str) -> list[str]:
+    """The flight's length and its log, from the scenario alone: without ``flight.max_time_s``
+    the runner allows 2.5 x the route at the nominal speed + 60 s, which a slow speed on a
+    long route makes days of simulated time (a hang); the log holds one row per log tick."""
+    from noeflight.scenario.schema import MAX_TIME_S
+    from noeflight.sim.loop import default_max_time_s
+
+    problems: list[str] = []
+    t_max = default_max_time_s(scenario)
+    if scenario.flight.max_time_s is None and t_max > MAX_TIME_S:
+        problems.append(
+            f"{src}: flight.speed_kt: at {scenario.flight.speed_kt:g} kt the route "
+            f"({scenario.route.length_m():.0f} m) gives the flight up to {t_max:.0f} s, more "
+            f"than the {MAX_TIME_S:g} s of one flight: fly faster, or set flight.max_time_s"
+        )
+    rows = t_max * scenario.sim.log_rate_hz
+    if not problems and rows > LOG_ROWS_MAX:  # (a flight refused as too long: said once)
+        problems.append(
+            f"{src}: sim.log_rate_hz: {scenario.sim.log_rate_hz:g} Hz over {t_max:.0f} s is "
+            f"{rows:.3g} log rows (about {_gib(rows * 350)}), more than {LOG_ROWS_MAX:.0e}"
+        )
+    return problems
+
+
 def start_problems(scenario, world: World, src: str) -> list[str]:
     """Why the flight cannot start as the scenario says (empty when it can):
 
@@ -270,7 +299,7 @@ def start_problems(scenario, world: World, src: str) -> list[str]:
     from noeflight.vehicle.state import SL_P, SL_Q
     from noeflight.vehicle.trim import TrimError, trim
 
-    problems: list[str] = []
+    problems = duration_problems(scenario, src)
     start = tuple(float(v) for v in scenario.flight.start)
     terrain = world.terrain
     if getattr(scenario.terrain, "kind", None) == "dem" and hasattr(terrain, "bounds"):
