@@ -278,7 +278,8 @@ def report(
     """Make the pictures and report.html of a saved flight folder again."""
     from noeflight.scenario import load_scenario
     from noeflight.scenario.errors import ScenarioError
-    from noeflight.viz.report import report_from_dir
+    from noeflight.sim.result import FlightResult
+    from noeflight.viz.report import write_outputs
     from noeflight.viz.terminal import stage
 
     if not flight_dir.is_dir():
@@ -288,9 +289,10 @@ def report(
     scenario_file = flight_dir / "scenario.toml"
     if scenario_file.is_file():  # its problems named by its own path (a missing one below)
         load_scenario(str(scenario_file))
+    result = FlightResult.load(flight_dir)  # refuses a damaged folder before saying "writing"
     what = "writing the pictures, report.html" + (" and the movie (~30 s)" if movie else "")
     with stage(what):
-        report_from_dir(flight_dir, movie=movie)
+        write_outputs(result, flight_dir, movie=movie)  # = report_from_dir, loaded once
     typer.echo(f"{flight_dir}: report written to {flight_dir / 'report.html'}")
 
 
