@@ -32,7 +32,12 @@ def wilson_interval(k: int, n: int, z: float = Z_95) -> tuple[float, float]:
     denom = 1.0 + z2 / n
     centre = (p + z2 / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n))
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # At k = 0 (k = n) the bound is exactly 0 (1): centre and half-width are then equal, but
+    # rounding can leave 1e-17 between them, an interval that excludes p (seen: n = 10,
+    # k = 10 gave an upper bound of 0.9999999999999999 and a negative error bar).
+    lo = 0.0 if k == 0 else max(0.0, centre - half)
+    hi = 1.0 if k == n else min(1.0, centre + half)
+    return (lo, hi)
 
 
 @dataclass(frozen=True)
@@ -68,6 +73,8 @@ class GroupStats:
     # cross-track distance, and the largest of any flight.
     cross_track_mean_m: float = math.nan
     cross_track_max_m: float = math.nan
+    # Flights with at least one near miss (summary near_misses > 0, issue 9).
+    near_miss: Rate = Rate(0, 0)
 
 
 def _col(rows: list[dict], name: str) -> np.ndarray:
@@ -85,6 +92,7 @@ def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
     reached = sum(1 for r in ok if r.get("outcome") == "reached")
     collided = sum(1 for r in ok if bool(r.get("collided")))
     contour = sum(1 for r in ok if (r.get("counts_contour") or 0) > 0)
+    near = sum(1 for r in ok if (r.get("near_misses") or 0) > 0)
     clear = _col(ok, "min_clearance_m")
     return GroupStats(
         label=label,
@@ -100,6 +108,7 @@ def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
         max_agl_m=_nanstat(np.max, _col(ok, "max_agl_m")),
         cross_track_mean_m=_nanstat(np.mean, _col(ok, "max_cross_track_m")),
         cross_track_max_m=_nanstat(np.max, _col(ok, "max_cross_track_m")),
+        near_miss=Rate(near, n),
     )
 
 

@@ -18,6 +18,7 @@ checks for those fields are listed in ``SENSOR_CHECKS`` etc. below.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import types
 import typing
@@ -231,10 +232,17 @@ class Flight(_Model):
     start: Point = None  # type: ignore[assignment]
     heading_deg: Heading | None = None  # type: ignore[valid-type]  # None: along the first leg
     max_time_s: between(0, MAX_TIME_S, lo_open=True) | None = None  # type: ignore[valid-type]
+    # The speed the flight starts at, in trim along the heading (0: a hover start).
+    # None: the nominal speed_kt.
+    start_speed_kt: between(0, SPEED_MAX_KT) | None = None  # type: ignore[valid-type]
 
     @property
     def speed_mps(self) -> float:
         return kt_to_mps(self.speed_kt)
+
+    @property
+    def start_speed_mps(self) -> float:
+        return kt_to_mps(self.speed_kt if self.start_speed_kt is None else self.start_speed_kt)
 
     @property
     def clearance_m(self) -> float:
@@ -275,7 +283,24 @@ class Sim(_Model):
 
 
 class Vehicle(_Model):
-    model: Literal["generic"] = "generic"
+    # "generic": the project's 6-DOF model (vehicle/model.py); "jsbsim": JSBSim's AH-1S
+    # (vehicle/jsbsim_plant.py, the optional extra noeflight[jsbsim]).
+    model: Literal["generic", "jsbsim"] = "generic"
+    # JSBSim's own AFCS as the SCAS (pitch and roll channels); only with model = "jsbsim".
+    jsbsim_scas: bool = False
+
+    @model_validator(mode="after")
+    def _plant_available(self) -> Vehicle:
+        problems = _Problems()
+        if self.model == "jsbsim" and importlib.util.find_spec("jsbsim") is None:
+            problems.add(
+                ("model",),
+                'needs the optional JSBSim plant: pip install "noeflight[jsbsim]"',
+            )
+        if self.jsbsim_scas and self.model != "jsbsim":
+            problems.add(("jsbsim_scas",), 'applies only with vehicle.model = "jsbsim"')
+        problems.raise_if_any("Vehicle")
+        return self
 
 
 # ---------------------------------------------------------------------------------------------
@@ -638,6 +663,10 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "stop_decel_mps2": {"gt": 0, "le": 20},
     "stop_reaction_s": {"ge": 0, "le": 10},
     "ground_track_min_speed_mps": {"ge": 0, "le": 10},
+    # the safety layer (issue 14): angles within the sensor's half field of view, a tilt
+    "nose_margin_deg": {"ge": 0, "lt": 90},
+    "yaw_check_deg": {"ge": 0, "le": 180},
+    "min_tilt_deg": {"ge": 0, "lt": 90},
 }
 AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "tau_v_s": {"gt": 0, "le": 60},

@@ -317,17 +317,25 @@ def start_problems(scenario, world: World, src: str) -> list[str]:
     body = body_shape(vparams)
     ground = float(world.ground_height(np.array([start[0]]), np.array([start[1]]))[0])
     h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
-    try:
-        tr = trim(
-            vparams,
-            scenario.flight.speed_mps,
-            heading_rad=scenario.initial_heading_rad(),
-            p_W=(start[0], start[1], -h0),
-        )
-    except TrimError as exc:
-        problems.append(f"{src}: flight.speed_kt: the helicopter does not trim at it: {exc}")
-        return problems
-    clearance = world.clearance(tr.x[SL_P], quat_to_dcm(tr.x[SL_Q]), body)
+    heading = scenario.initial_heading_rad()
+    p_W = np.array([start[0], start[1], -h0])
+    start_speed = getattr(scenario.flight, "start_speed_mps", scenario.flight.speed_mps)
+    if scenario.vehicle.model == "generic":
+        # the generic model's own trim, as the flight starts (the pose: its trim attitude)
+        try:
+            tr = trim(vparams, start_speed, heading_rad=heading, p_W=tuple(p_W))
+        except TrimError as exc:
+            key = "flight.start_speed_kt" if start_speed != scenario.flight.speed_mps else None
+            problems.append(
+                f"{src}: {key or 'flight.speed_kt'}: the helicopter does not trim at it: {exc}"
+            )
+            return problems
+        R_WB = quat_to_dcm(tr.x[SL_Q])
+        p_W = tr.x[SL_P]
+    else:  # another plant trims itself when it starts: the pose checked is level
+        c, s_ = math.cos(heading), math.sin(heading)
+        R_WB = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+    clearance = world.clearance(p_W, R_WB, body)
     if clearance <= 0.0:
         problems.append(
             f"{src}: flight.start: the helicopter at the start ({scenario.flight.clearance_ft:g} "
