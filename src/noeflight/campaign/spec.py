@@ -29,6 +29,10 @@ from noeflight.scenario.errors import ScenarioError
 _SET_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
 _KNOWN_KEYS = ("name", "description", "base", "files", "flights_per_case", "sweep")
 DEFAULT_FLIGHTS_PER_CASE = 1  # a spec without flights_per_case flies each case once
+# Bounds (issue 10), checked before anything is planned: a campaign is flown on a few machines
+# in hours to days (a flight takes seconds to a minute), and its plan and rows live in memory.
+MAX_FLIGHTS_PER_CASE = 10_000
+MAX_FLIGHTS = 100_000  # cases x flights_per_case
 FILE_KEY = "file"  # the column (and case value) that names the scenario file of a files spec
 
 
@@ -131,10 +135,18 @@ def load_spec(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign spec. Raises ``ScenarioError`` listing every problem."""
     path = Path(path)
     fname = path.name
+    from noeflight.scenario.load import toml_loads
+
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = toml_loads(path.read_bytes().decode("utf-8-sig"))
     except FileNotFoundError:
         raise ScenarioError([f"{fname}: campaign spec not found: {path}"]) from None
+    except IsADirectoryError:
+        raise ScenarioError([f"{path}: not a file (a campaign spec is a TOML file)"]) from None
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot read: {exc.strerror or exc}"]) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"{fname}: not UTF-8 text (byte {exc.start})"]) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{fname}: not valid TOML: {exc}"]) from None
     return parse_spec(raw, path)
@@ -192,6 +204,11 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
         n = DEFAULT_FLIGHTS_PER_CASE
     elif n < 1:
         problems.append(f"{fname}: flights_per_case: must be at least 1")
+    elif n > MAX_FLIGHTS_PER_CASE:
+        problems.append(
+            f"{fname}: flights_per_case: {n} is more than the {MAX_FLIGHTS_PER_CASE} allowed"
+        )
+        n = DEFAULT_FLIGHTS_PER_CASE
 
     sweep: list[tuple[str, tuple[object, ...]]] = []
     raw_sweep = raw.get("sweep", {})
@@ -221,6 +238,15 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
             seen.append(v)
         sweep.append((key, tuple(vals)))
 
+    n_cases = max(1, len(sources)) * math.prod(len(v) for _, v in sweep)
+    if not problems and n_cases * n > MAX_FLIGHTS:
+        sizes = " x ".join(str(len(v)) for _, v in sweep) or "1"
+        problems.append(
+            f"{fname}: sweep: {n_cases} cases ({sizes} values"
+            + (f" x {len(sources)} files" if uses_files else "")
+            + f") x {n} flights_per_case = {n_cases * n} flights, more than the "
+            f"{MAX_FLIGHTS} a campaign may plan"
+        )
     if problems:
         raise ScenarioError(problems)
     return CampaignSpec(

@@ -25,7 +25,13 @@ from pydantic import BaseModel, ValidationError
 
 from noeflight.scenario.builtin import BUILTIN_SUFFIX, builtin_names, builtin_path
 from noeflight.scenario.errors import ScenarioError
-from noeflight.scenario.schema import REGION_KINDS, TERRAIN_KINDS, Scenario
+from noeflight.scenario.schema import (
+    CROWN_BASE_FRACTION,
+    EAVE_FRACTION,
+    REGION_KINDS,
+    TERRAIN_KINDS,
+    Scenario,
+)
 
 Loc = tuple[str | int, ...]
 Override = str | tuple[str, Any]  # "KEY=VALUE" (VALUE is TOML) or (KEY, value already parsed)
@@ -224,7 +230,13 @@ def _message(err: dict[str, Any], loc: Loc, tag: str | None) -> tuple[Loc, str]:
 
 def _problem_lines(exc: ValidationError, source: str, overridden: dict[str, str]) -> list[str]:
     lines = []
-    for err in exc.errors():
+    errors = exc.errors()
+    inner = {tuple(e["loc"][:k]) for e in errors for k in range(1, len(e["loc"]))}
+    for err in errors:
+        # pydantic counts only the valid elements of an array: a bad waypoint of two also
+        # reads "too few values"; the element's own problem is the one to say
+        if err["type"] == "too_short" and tuple(err["loc"]) in inner:
+            continue
         loc, tag = _strip_tags(tuple(err["loc"]))
         loc, message = _message(err, loc, tag)
         lines.append(f"{source}: {_locate(format_loc(loc), overridden)}: {message}")
@@ -244,13 +256,37 @@ def _locate(where: str, overridden: dict[str, str]) -> str:
 # ---------------------------------------------------------------------------------------------
 # Overrides
 # ---------------------------------------------------------------------------------------------
+def toml_loads(text: str) -> dict[str, Any]:
+    """``tomllib.loads`` with every way it can fail as a ``tomllib.TOMLDecodeError``.
+
+    tomllib raises ``ValueError`` for an integer of more than ``sys.get_int_max_str_digits()``
+    digits (4300) and ``RecursionError`` for arrays or inline tables nested some hundreds
+    deep; both are bad input, not bugs."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        raise
+    except RecursionError:
+        raise tomllib.TOMLDecodeError("arrays or tables nested too deeply") from None
+    except ValueError as exc:
+        why = "an integer with too many digits" if "digits" in str(exc) else str(exc)
+        raise tomllib.TOMLDecodeError(why) from None
+
+
 def parse_value(text: str) -> Any:
     """A ``--set`` value: a TOML value (``20``, ``[1, 2]``, ``"x"``, ``true``), else the bare
-    text as a string (``hills``)."""
+    text as a string (``hills``). A value TOML cannot hold (too many digits, nested too deep)
+    raises ``ValueError``."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ValueError("the value's arrays or tables are nested too deeply") from None
+    except ValueError as exc:
+        raise ValueError(
+            "an integer with too many digits" if "digits" in str(exc) else str(exc)
+        ) from None
 
 
 def parse_override(item: Override) -> tuple[str, Any]:
@@ -271,7 +307,8 @@ def apply_overrides(
     problems: list[tuple[str, str]] = []
     applied: dict[str, str] = {}
     for item in overrides:
-        label = f"--set {item if isinstance(item, str) else item[0]}"
+        key_text = item.partition("=")[0].strip() if isinstance(item, str) else item[0]
+        label = f"--set {_show(key_text)[1:-1] if len(key_text) > _SHOW_MAX else key_text}"
         try:
             key, value = parse_override(item)
             label = f"--set {key}"
@@ -349,7 +386,8 @@ def load_scenario(
     replaced. Raises one ``ScenarioError`` with every problem."""
     path, source = resolve(name_or_path)
     try:
-        text = path.read_bytes().decode("utf-8")
+        # utf-8-sig: a byte-order mark (some editors write one) is not part of the TOML text
+        text = path.read_bytes().decode("utf-8-sig")
     except OSError as exc:
         raise ScenarioError([f"{source}: cannot read: {exc.strerror or exc}"]) from None
     except UnicodeDecodeError as exc:
@@ -366,8 +404,9 @@ def loads_scenario(
 ) -> Scenario:
     """Like ``load_scenario`` for TOML text; relative paths in it are taken from ``base_dir``
     (default: the working directory)."""
+    text = text.removeprefix("\ufeff")
     try:
-        raw = tomllib.loads(text)
+        raw = toml_loads(text)
     except tomllib.TOMLDecodeError as exc:
         match = _TOML_POS_RE.match(str(exc))
         if match and match.group(3):
@@ -411,7 +450,8 @@ def scenario_from_dict(
 # ---------------------------------------------------------------------------------------------
 _DUMP_HEADER = (
     "# noeflight scenario {name!r}: every key, with the defaults made explicit\n"
-    "# (see docs/scenarios.md). Edit and fly with `noe fly FILE`.\n"
+    "# (a tree's crown_base_m and a house's eave_height_m only where they differ from\n"
+    "# 0.3 and 0.6 x height_m; see docs/scenarios.md). Edit and fly with `noe fly FILE`.\n"
 )
 
 
@@ -432,6 +472,23 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     return {
         k: kind_first(v) for k, v in data.items() if not (isinstance(v, tuple | list) and not v)
     }
+
+
+# Derived defaults of objects: (array, key, fraction of height_m). A value that follows its rule
+# is left to it in the dump (it loads back the same float), so `noe scenarios show` prints no
+# 0.3 x 12 = 3.5999999999999996; a value given otherwise is written.
+_DERIVED = (
+    ("tree", "crown_base_m", CROWN_BASE_FRACTION),
+    ("house", "eave_height_m", EAVE_FRACTION),
+)
+
+
+def _without_derived(data: dict[str, Any]) -> dict[str, Any]:
+    for array, key, fraction in _DERIVED:
+        for item in data.get(array, ()):
+            if key in item and item[key] == fraction * item["height_m"]:
+                del item[key]
+    return data
 
 
 def _is_flat_array(value: Any) -> bool:
@@ -465,7 +522,7 @@ def dump_scenario(scenario: Scenario) -> str:
 
     Tables and arrays of tables are written in the schema's order, each value through
     tomli-w (numeric arrays such as points and ranges on one line)."""
-    data = scenario_to_dict(scenario)
+    data = _without_derived(scenario_to_dict(scenario))
     lines = [_DUMP_HEADER.format(name=scenario.name)]
     sections: list[tuple[str, dict[str, Any]]] = []
     for key, value in data.items():

@@ -64,8 +64,11 @@ _STYLE = """<style>
 body { font-family: sans-serif; margin: 0 1.5em 2em 1.5em; color: #222; }
 h1 { font-size: 1.4em; margin: 0.6em 0 0.3em 0; }
 h2 { font-size: 1.15em; border-bottom: 1px solid #ccc; margin-top: 1.6em; }
-table { border-collapse: collapse; font-size: 0.9em; }
-td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left; }
+table { border-collapse: collapse; font-size: 0.9em; display: block; max-width: 100%;
+        overflow-x: auto; }
+td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left;
+         overflow-wrap: anywhere; }
+html, body { max-width: 100%; overflow-x: hidden; }
 img { max-width: 100%; }
 pre { background: #f4f4f4; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 #noe-errors { color: #b00; white-space: pre; }
@@ -172,7 +175,16 @@ def build_report_html(
     else:
         parts.append("<p>None requested (<code>--snapshots T1,T2,...</code>).</p>")
     if movie is not None:
-        parts.append(f'<h2>Flythrough</h2><video src="{movie.name}" controls width="640"></video>')
+        # inline, as every picture is, so the page stays whole when it is moved or mailed alone
+        size = movie.stat().st_size
+        if size <= params.movie_inline_max_bytes:
+            data = base64.b64encode(movie.read_bytes()).decode("ascii")
+            src = f"data:video/mp4;base64,{data}"
+            note = ""
+        else:
+            src = movie.name
+            note = f"<p>({size / 2**20:.0f} MB: not inlined; {movie.name} beside this page)</p>"
+        parts.append(f'<h2>Flythrough</h2><video src="{src}" controls width="640"></video>{note}')
     parts += [
         '<h2 id="events">Events</h2>',
         "<table><tr><th>t (s)</th><th>kind</th><th>detail</th></tr>",
