@@ -115,13 +115,17 @@ def test_the_room_limits_the_speed_and_the_nose_leads():
         out.command.speed_mps
         <= safe_speed(st.room_m, V, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m) + 1e-9
     )
-    # behind the helicopter nothing has been looked at: the tail may not swing there, so the
-    # heading is not commanded (the wind frame carries it round with the velocity)
+    # braking hard at 15 kt: no turn meanwhile (the heading is held)
+    assert out.command.heading_rad is None
+    # slower (2 m/s): behind the helicopter nothing has been looked at, so the tail may not
+    # swing there and the heading is not commanded
+    slow = np.array([2.0, 0.0, 0.0])
+    out, st = sl.apply(_gout(cmd), p_W, slow, 0.0, db)
     assert st.yaw_blocked == 2 and out.command.heading_rad is None
     # with its surroundings seen, the nose is commanded to the direction
     nn, ee = centres(db)
     db.seen[np.hypot(nn - 1.0, ee - 1.0) < 14.0] = True
-    out, st = sl.apply(_gout(cmd), p_W, np.array([V, 0.0, 0.0]), 0.0, db)
+    out, st = sl.apply(_gout(cmd), p_W, slow, 0.0, db)
     assert st.nose_turn and not st.yaw_blocked
     assert out.command.heading_rad == pytest.approx(1.22)
     # a hover, told to go 90 deg right on a cold start: it moves only within the nose cone
