@@ -1,4 +1,4 @@
-"""What ../shared/spec/cli.md promises, written once for the tests that check it."""
+"""What docs/spec/cli.md promises, written once for the tests that check it."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The closed loop end to end: outputs as ../shared/spec/cli.md lists them, determinism, and
+"""The closed loop end to end: outputs as docs/spec/cli.md lists them, determinism, and
 flights over scenes the built-in scenarios were not tuned for (tests/data/scenarios/).
 
 Flights are slow (several seconds each): each is flown once per module and shared.

@@ -1,6 +1,6 @@
 """JSBSim's AH-1S behind the Plant interface: frames, rigging, identification, flight.
 
-Reference numbers: /work/shared/reference/helicopter-data.md (the data sheet), obtained there
+Reference numbers: docs/reference/helicopter-data.md (the data sheet), obtained there
 independently by central differences on JSBSim 1.3.3's ah1s.
 """
 

@@ -101,7 +101,7 @@ def problems_of(fn, *args, **kwargs) -> list[str]:
 
 
 def test_spec_example_is_accepted():
-    # The example of ../shared/spec/scenario.md, every key as written there.
+    # The example of docs/spec/scenario.md, every key as written there.
     s = loads_scenario(EVERYTHING)
     assert s.name == "everything" and s.seed == 7
     assert s.flight.start == (-3.0, 4.0) and s.flight.heading_deg == 10.0

@@ -1,7 +1,7 @@
 """The helicopter (Sec. III.A): trim, linearisation against the data sheet, SCAS, response
 signs, actuators, rigid-body kinematics.
 
-Reference numbers come from /work/shared/reference/helicopter-data.md (the data sheet) and
+Reference numbers come from docs/reference/helicopter-data.md (the data sheet) and
 from matrices written out by hand in these tests.
 """
 

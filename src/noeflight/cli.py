@@ -1,4 +1,4 @@
-"""The ``noe`` command (../shared/spec/cli.md): parses, loads, calls the library; no logic.
+"""The ``noe`` command (docs/spec/cli.md): parses, loads, calls the library; no logic.
 
 Exit status: 0 done; 2 the input was refused (a usage error, or a ``ScenarioError``: one line
 per problem on stderr, no traceback); 1 anything else (a bug: the traceback is printed).

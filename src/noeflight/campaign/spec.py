@@ -1,4 +1,4 @@
-"""The campaign spec (../shared/spec/cli.md, "Campaigns"): what to fly, how often, what varies.
+"""The campaign spec (docs/spec/cli.md, "Campaigns"): what to fly, how often, what varies.
 
 ```toml
 base = "fig6"                 # a built-in name, or a scenario file (relative to the spec)

@@ -1,4 +1,4 @@
-"""Scenario files (../shared/spec/scenario.md): the schema, loading with overrides, built-ins."""
+"""Scenario files (docs/spec/scenario.md): the schema, loading with overrides, built-ins."""
 
 from noeflight.scenario.builtin import builtin_descriptions, builtin_names, builtin_path
 from noeflight.scenario.errors import ScenarioError

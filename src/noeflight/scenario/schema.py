@@ -1,4 +1,4 @@
-"""The scenario file's schema (../shared/spec/scenario.md): pydantic v2 models.
+"""The scenario file's schema (docs/spec/scenario.md): pydantic v2 models.
 
 Every model refuses unknown keys (``extra="forbid"``) and coerces nothing: a number must be a
 TOML number (an integer is accepted where a float is expected), a string a TOML string, and

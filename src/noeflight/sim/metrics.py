@@ -1,4 +1,4 @@
-"""summary.json from a flight's log and events (keys of ../shared/spec/cli.md)."""
+"""summary.json from a flight's log and events (keys of docs/spec/cli.md)."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 JSBSim (``pip install noeflight[jsbsim]``; the ``ah1s`` model ships inside the wheel) flies a
 blade-element rotor (FGRotor) with its engine and rpm governor. The adapter hides what is
-particular to it (facts from /work/shared/reference/helicopter-data.md, "the data sheet",
+particular to it (facts from docs/reference/helicopter-data.md, "the data sheet",
 checked against JSBSim's sources):
 
 - spin-up: the rotor starts at 1 rpm and no initial condition sets it, so the governor

@@ -2,7 +2,7 @@
 
 The one place where the vehicle's defaults live. The default airframe is the AH-1S (Bell 209)
 as JSBSim's ``aircraft/ah1s`` model has it, with the stability and control derivatives that
-/work/shared/reference/helicopter-data.md ("the data sheet") lists for it. Every number below
+docs/reference/helicopter-data.md ("the data sheet") lists for it. Every number below
 names its source or the reason it was chosen.
 
 ``pack(params)`` turns the frozen dataclass into one flat float64 array (indices ``P_*``)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-# Colours of the guidance decisions (the event kinds of ../shared/spec/cli.md), used alike by
+# Colours of the guidance decisions (the event kinds of docs/spec/cli.md), used alike by
 # the top view's markers, the decision timeline and the report.
 DECISION_COLOURS = {
     "direct": "#1f77b4",
@@ -58,7 +58,7 @@ class VizParams:
     route_colour: str = "#ffffff"  # Fig. 6: "the piecewise linear white line"
     track_width_pt: float = 2.5
     # Rotor radius for the discs when the scene does not give one: the AH-1S's 22 ft (6.71 m),
-    # ../shared/reference/helicopter-data.md (the vehicle model's BodyShape overrides it).
+    # docs/reference/helicopter-data.md (the vehicle model's BodyShape overrides it).
     rotor_radius_m: float = 6.71
     # -- interactive 3D view (plotly) ------------------------------------------------------
     mesh_max_cells: int = 160  # terrain surface: at most this many samples per side

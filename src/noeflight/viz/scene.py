@@ -10,7 +10,7 @@ meshes per kind). A Scene is made
 - by hand in tests (a small fake world).
 
 Heights are *up* (``h``), horizontal points are ``(north, east)`` in metres, as in the
-scenario files (../shared/spec/scenario.md).
+scenario files (docs/spec/scenario.md).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 from noeflight.control.params import AutopilotParams
 from noeflight.units import DEG_TO_RAD, FT_TO_M, KT_TO_MPS
 
-# Defaults the scenario contract gives by example (../shared/spec/scenario.md), used only when
+# Defaults the scenario contract gives by example (docs/spec/scenario.md), used only when
 # the scene is read from the TOML text without the scenario loader (see _scene_from_toml).
 _SPEC_SPEED_KT = 15.0  # [flight] speed_kt, the paper's 15 kt
 _SPEC_CLEARANCE_FT = 10.0  # [flight] clearance_ft, the paper's 10 ft

@@ -100,7 +100,7 @@ class FlightProgress:
         )
 
 
-# The summary table: (key, label, format) in the spec's order (../shared/spec/cli.md).
+# The summary table: (key, label, format) in the spec's order (docs/spec/cli.md).
 SUMMARY_ROWS = (
     ("scenario", "scenario", "{}"),
     ("outcome", "outcome", "{}"),
