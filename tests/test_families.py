@@ -12,7 +12,7 @@ import pytest
 
 from noeflight.scenario import families as F
 from noeflight.scenario.load import dump_scenario, loads_scenario
-from noeflight.sim.battery import evaluate, near_miss_count
+from noeflight.sim.battery import evaluate
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.world.build import build_world
@@ -255,14 +255,6 @@ def test_hills_trees_in_the_corridor():
 
 
 # ------------------------------------------------------------------------ the row helper
-def test_near_miss_episodes():
-    c = np.array([5, 1.4, 1.0, 2, 1.2, np.nan, 3, 1.49, 1.49])
-    assert near_miss_count(c) == 3
-    assert near_miss_count(np.array([2.0, np.nan])) == 0
-    assert near_miss_count(np.array([])) == 0
-    assert near_miss_count(c, threshold_m=1.1) == 1
-
-
 def test_evaluate_reads_the_log():
     import pyarrow as pa
 
@@ -283,6 +275,7 @@ def test_evaluate_reads_the_log():
         "min_clearance_m": -0.1,
         "flight_time_s": 0.15,
         "counts": {"hover_turn": 1},
+        "near_misses": 2,
         "wall_time_s": 0.1,
         "outcome_message": "t = 0.15 s",
     }

@@ -11,7 +11,7 @@ from noeflight.control.command import PathCommand
 from noeflight.guidance.guidance import GuidanceOutput
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.safe_speed import descent_limited_speed, safe_speed
-from noeflight.guidance.safety import SafetyLayer
+from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.sensing.database import InertialDatabase
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
@@ -19,6 +19,7 @@ from noeflight.vehicle.params import VEHICLE_MODELS
 P = GuidanceParams()
 BODY = body_shape(VEHICLE_MODELS["generic"]())
 R = BODY.half_width_m
+TAIL = tail_parts(BODY, R)
 V = 7.7166
 H_LOW = 3.048  # skids at 10 ft over flat ground at 0
 
@@ -75,7 +76,7 @@ def test_room_is_the_distance_to_a_seen_obstacle_less_the_reach_and_margin():
 def test_cells_never_looked_at_block_the_room_except_the_blind_band_ahead():
     db = flat_db(known=False)
     # a cold start: only the body's footprint is known, and a cone ahead from 12 m on
-    layer().occupy(db, np.array([1.0, 1.0, -(H_LOW + BODY.skid_below_cg_m)]), 0.0)
+    occupy_body(db, BODY, TAIL, np.array([1.0, 1.0, -(H_LOW + BODY.skid_below_cg_m)]), 0.0)
     nn, ee = centres(db)
     cone = (nn - 5.5 > 0) & (np.abs(np.degrees(np.arctan2(ee - 1.0, nn - 5.5))) <= 30.0)
     db.seen[cone] = True
@@ -102,7 +103,7 @@ def test_the_room_limits_the_speed_and_the_nose_leads():
     db = flat_db(known=False)
     sl = layer()
     p_W = np.array([1.0, 1.0, -(H_LOW + BODY.skid_below_cg_m)])
-    sl.occupy(db, p_W, 0.0)
+    occupy_body(db, BODY, TAIL, p_W, 0.0)
     nn, ee = centres(db)
     db.seen[(nn > 6.0) & (np.abs(ee - 1.0) < 0.6 * (nn - 5.5))] = True  # the cone ahead
     # the law asks for a path 70 deg right, into space never looked at, at 15 kt
@@ -130,7 +131,7 @@ def test_the_room_limits_the_speed_and_the_nose_leads():
     assert out.command.heading_rad == pytest.approx(1.22)
     # a hover, told to go 90 deg right on a cold start: it moves only within the nose cone
     db2 = flat_db(known=False)
-    sl.occupy(db2, p_W, 0.0)
+    occupy_body(db2, BODY, TAIL, p_W, 0.0)
     db2.seen[(nn > 6.0) & (np.abs(ee - 1.0) < 0.6 * (nn - 5.5))] = True
     cmd = PathCommand((1.0, 40.0), V, 0.0, -5.0)
     out, st = sl.apply(_gout(cmd), p_W, np.zeros(3), 0.0, db2)
@@ -196,8 +197,7 @@ def test_carving_marks_the_ground_a_ray_passed_low_over_and_no_more():
 
 def test_the_body_footprint_is_known_at_its_lowest_point():
     db = flat_db(known=False)
-    sl = layer()
-    sl.occupy(db, np.array([0.0, 0.0, -(H_LOW + BODY.skid_below_cg_m)]), 0.0)
+    occupy_body(db, BODY, TAIL, np.array([0.0, 0.0, -(H_LOW + BODY.skid_below_cg_m)]), 0.0)
     nn, ee = centres(db)
     r = np.hypot(nn, ee)
     assert np.all(db.ceiling[r <= R - 1.5] == np.float32(H_LOW))

@@ -329,13 +329,10 @@ def compute_range_map(database, p_ne, psi_rad: float, params: GuidanceParams) ->
     n_back = int(math.ceil(params.obstacle_rise_window_m / cell))
     n0, e0 = database.origin_ne
     heights = database.heights
-    prior = getattr(database, "prior", None)
+    # prior + its interpolation error (InertialDatabase.terrain_bar), or the bare prior
+    prior = getattr(database, "terrain_bar", getattr(database, "prior", None))
     if prior is None or not params.obstacle_above_prior:
         prior = np.full(np.shape(heights), -np.inf, dtype=np.asarray(heights).dtype)
-    else:
-        err = getattr(database, "prior_error", None)
-        if err is not None:
-            prior = prior + err  # the prior's interpolation error raises the bar
     _range_map_kernel(
         heights,
         prior,

@@ -299,6 +299,18 @@ def tail_parts(body: BodyShape, inside_m: float) -> np.ndarray:
     return np.asarray(rows, dtype=float).reshape(-1, 3)
 
 
+def occupy_body(database, body: BodyShape, tail: np.ndarray, p_W, psi_rad: float) -> None:
+    """The body is here (``InertialDatabase.occupy``): the cells under its rotor disc and
+    under its tail (``tail``: ``tail_parts(body, body.half_width_m)``) hold nothing above its
+    lowest point."""
+    pn, pe = float(p_W[0]), float(p_W[1])
+    h_low = -float(p_W[2]) - body.skid_below_cg_m
+    database.occupy((pn, pe), body.half_width_m, h_low)
+    c, s_ = math.cos(psi_rad), math.sin(psi_rad)
+    for x, y, r in tail:
+        database.occupy((pn + c * x - s_ * y, pe + s_ * x + c * y), float(r), h_low)
+
+
 def _tilt_table(body: BodyShape, max_deg: float = 60.0, step_deg: float = 0.5):
     """Lowest point of the body below the centre of gravity (m, down) against a nose-up pitch,
     a nose-down pitch and a bank (each alone), on a grid of angles: (angles, up, down, bank)."""
@@ -353,42 +365,19 @@ class SafetyLayer:
         self.tail_cone_rad = math.asin(min(1.0, side / tail_r)) if tail_r > 0.0 else math.pi
 
     # ------------------------------------------------------------------ pieces
-    def occupy(self, database, p_W, psi_rad: float) -> None:
-        """The body is here (``InertialDatabase.occupy``): the cells under its rotor disc and
-        under its tail (boom and tail rotor) hold nothing above its lowest point."""
-        pn, pe = float(p_W[0]), float(p_W[1])
-        h_low = -float(p_W[2]) - self.body.skid_below_cg_m
-        database.occupy((pn, pe), self.radius_m, h_low)
-        c, s_ = math.cos(psi_rad), math.sin(psi_rad)
-        for x, y, r in self._tail:
-            database.occupy((pn + c * x - s_ * y, pe + s_ * x + c * y), float(r), h_low)
-
     @staticmethod
-    def _prior_bar(database) -> np.ndarray:
-        """The prior plus its interpolation error: what a cell must rise above, by
-        ``obstacle_rise_m``, to be more than terrain."""
-        err = getattr(database, "prior_error", None)
-        if err is None:
-            return database.prior
-        key = (id(database), database.origin_ne)
-        cache = getattr(database, "_prior_bar_cache", None)
-        # (recomputed only when the window scrolls: both arrays change then)
-        if cache is None or cache[0] != key or cache[2] is not database.prior:
-            database._prior_bar_cache = (key, database.prior + err, database.prior)
-        return database._prior_bar_cache[1]
+    def _grid(database) -> tuple:
+        """The database's arrays and geometry as the kernels take them."""
+        n0, e0 = database.origin_ne
+        bar = getattr(database, "terrain_bar", database.prior)
+        return (database.heights, database.seen, database.ceiling, bar,
+                float(n0), float(e0), float(database.cell_m))  # fmt: skip
 
     def yaw_sweep(self, database, p_ne, psi: float, dpsi: float, h_low: float) -> int:
         """The worst blocking code the tail sweeps turning the heading by ``dpsi``."""
-        n0, e0 = database.origin_ne
         return int(
             yaw_sweep_kernel(
-                database.heights,
-                database.seen,
-                database.ceiling,
-                self._prior_bar(database),
-                float(n0),
-                float(e0),
-                float(database.cell_m),
+                *self._grid(database),
                 float(p_ne[0]),
                 float(p_ne[1]),
                 float(psi),
@@ -418,16 +407,9 @@ class SafetyLayer:
         off = abs(wrap_pi(bearing - psi))
         use_blind = off <= self.cone_rad
         radius = self.radius_m if off <= self.tail_cone_rad else self.reach_m
-        n0, e0 = database.origin_ne
         return float(
             known_room_kernel(
-                database.heights,
-                database.seen,
-                database.ceiling,
-                self._prior_bar(database),
-                float(n0),
-                float(e0),
-                float(database.cell_m),
+                *self._grid(database),
                 float(p_ne[0]),
                 float(p_ne[1]),
                 float(bearing),

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from noeflight.scenario.load import scenario_from_dict
-from noeflight.scenario.schema import Flight, Scenario
+from noeflight.scenario.schema import Scenario
 from noeflight.units import kt_to_mps
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
@@ -55,7 +55,6 @@ TARGET_FLIGHT_S = 20.0
 TIME_FACTOR = 2.0
 TIME_ALLOWANCE_S = 30.0
 # The schema knows a separate start speed only if it has this key (it does not today).
-SCHEMA_HAS_START_SPEED = "start_speed_kt" in Flight.model_fields  # (it has, since issue 9)
 # A hover start flies on at this nominal speed.
 HOVER_START_NOMINAL_KT = 15.0
 
@@ -116,7 +115,7 @@ def _make(
     flight.setdefault("start", [0.0, 0.0])
     flight["speed_kt"] = float(nominal_kt)
     flight.setdefault("max_time_s", _max_time(_route_length(wps), nominal_kt))
-    if SCHEMA_HAS_START_SPEED and start_speed_kt != nominal_kt:
+    if start_speed_kt != nominal_kt:
         flight["start_speed_kt"] = float(start_speed_kt)
     raw["name"] = name
     scenario = scenario_from_dict(raw, source=f"<family {family}: {name}>")

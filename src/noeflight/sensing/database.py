@@ -214,6 +214,7 @@ class InertialDatabase:
         self._seen = np.zeros((self.n_cells, self.n_cells), dtype=np.bool_)
         self._prior_h = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
         self._prior_err = np.zeros((self.n_cells, self.n_cells), dtype=np.float32)
+        self._terrain_bar = np.empty((self.n_cells, self.n_cells), dtype=np.float32)
         self._ceiling = np.full((self.n_cells, self.n_cells), np.inf, dtype=np.float32)
         self._stamp = np.zeros((self.n_cells, self.n_cells), dtype=np.int64)
         self._tag = 0
@@ -245,6 +246,12 @@ class InertialDatabase:
         twice that, summed over the axes (the 99th percentile of the measured error on the
         steepest hills families, see docs/sensing.md). Zero for an exact prior."""
         return self._prior_err
+
+    @property
+    def terrain_bar(self) -> np.ndarray:
+        """(350, 350) float32: ``prior + prior_error``, what a cell must rise above (by the
+        guidance's ``obstacle_rise_m``) to be more than terrain; kept with the window."""
+        return self._terrain_bar
 
     @property
     def ceiling(self) -> np.ndarray:
@@ -414,6 +421,9 @@ class InertialDatabase:
                 hm = np.asarray(self._prior(nn - dn, ee - de), dtype=float).reshape(nn.shape)
                 d2 += np.abs(hp + hm - 2.0 * h0)
             self._prior_err[i0:i1, j0:j1] = (0.25 * d2).astype(np.float32)
+        self._terrain_bar[i0:i1, j0:j1] = (
+            self._prior_h[i0:i1, j0:j1] + self._prior_err[i0:i1, j0:j1]
+        )
         self._seen[i0:i1, j0:j1] = False
         self._ceiling[i0:i1, j0:j1] = np.inf
 
@@ -436,11 +446,13 @@ class InertialDatabase:
         keep_s = self._seen[src_i, src_j].copy()
         keep_p = self._prior_h[src_i, src_j].copy()
         keep_pe = self._prior_err[src_i, src_j].copy()
+        keep_tb = self._terrain_bar[src_i, src_j].copy()
         keep_c = self._ceiling[src_i, src_j].copy()
         self._heights[dst_i, dst_j] = keep_h
         self._seen[dst_i, dst_j] = keep_s
         self._prior_h[dst_i, dst_j] = keep_p
         self._prior_err[dst_i, dst_j] = keep_pe
+        self._terrain_bar[dst_i, dst_j] = keep_tb
         self._ceiling[dst_i, dst_j] = keep_c
         # New strips: full-width rows, then the remaining columns of the kept rows.
         if ci > 0:

@@ -3,14 +3,9 @@
 ``fly_scene(scene)`` returns a dict with: name, family, outcome, collided, collision_t_s,
 min_clearance_m, flight_time_s, contour_frac (fraction of log rows in ``mode ==
 "contour"``), mean_agl_m (``h_agl_m``, the centre of gravity), mean_skid_agl_m
-(``skid_agl_m``), hover_turns (``counts["hover_turn"]``), near_misses (episodes of
-``clearance_m`` under ``NEAR_MISS_M``: maximal runs of consecutive log rows under it), the
-start and nominal speeds, and the outcome message.
-
-A scene with a start speed other than its nominal one (a 0 kt hover start, which the
-schema cannot express: ``flight.speed_kt`` must be > 0 and is also the start speed) is
-started by re-trimming the helicopter prepared by ``noeflight.sim.loop.prepare`` at the
-start speed; that path uses the loop's private ``_FlightLoop`` and is marked so.
+(``skid_agl_m``), hover_turns (``counts["hover_turn"]``), near_misses (the flight's own
+``summary["near_misses"]``: episodes under 1.5 m judged at every tick, one under way at
+t = 0 not counted), the start and nominal speeds, and the outcome message.
 """
 
 from __future__ import annotations
@@ -24,7 +19,7 @@ from noeflight.scenario.families import Scene
 from noeflight.sim import loop as _loop
 from noeflight.sim.result import FlightResult
 
-NEAR_MISS_M = 1.5
+NEAR_MISS_M = _loop.NEAR_MISS_M  # the flight's own threshold (summary near_misses)
 
 ROW_COLUMNS = (
     "name",
@@ -46,17 +41,6 @@ ROW_COLUMNS = (
 )
 
 
-def near_miss_count(clearance_m: np.ndarray, threshold_m: float = NEAR_MISS_M) -> int:
-    """Episodes with clearance under ``threshold_m``: maximal runs of consecutive rows under
-    it. Non-finite rows (the last row of a reached flight has NaN) are not under it."""
-    c = np.asarray(clearance_m, dtype=float)
-    under = np.isfinite(c) & (c < threshold_m)
-    if not under.any():
-        return 0
-    starts = under & ~np.concatenate(([False], under[:-1]))
-    return int(np.count_nonzero(starts))
-
-
 def fly_scenario_from(
     scene: Scene, *, sensor_threads: int = 1, sensor_pipeline: bool | None = None
 ) -> FlightResult:
@@ -64,12 +48,11 @@ def fly_scenario_from(
     return _loop.fly(scene.scenario, sensor_threads=sensor_threads, sensor_pipeline=sensor_pipeline)
 
 
-def evaluate(scene: Scene, result: FlightResult, threshold_m: float = NEAR_MISS_M) -> dict:
+def evaluate(scene: Scene, result: FlightResult) -> dict:
     """The row of one flown scene (see the module doc)."""
     s = result.summary
     log = result.log
     mode = np.asarray(log.column("mode").to_pylist(), dtype=object)
-    clear = log.column("clearance_m").to_numpy()
     t = log.column("t_s").to_numpy()
     collided = bool(s["collided"])
     return {
@@ -79,7 +62,7 @@ def evaluate(scene: Scene, result: FlightResult, threshold_m: float = NEAR_MISS_
         "collided": collided,
         "collision_t_s": float(t[-1]) if collided and t.size else math.nan,
         "min_clearance_m": float(s["min_clearance_m"]),
-        "near_misses": near_miss_count(clear, threshold_m),
+        "near_misses": int(s.get("near_misses", 0)),
         "flight_time_s": float(s["flight_time_s"]),
         "contour_frac": float(np.mean(mode == "contour")) if mode.size else 0.0,
         "mean_agl_m": float(np.nanmean(log.column("h_agl_m").to_numpy())),
@@ -97,13 +80,12 @@ def fly_scene(
     *,
     sensor_threads: int = 1,
     sensor_pipeline: bool | None = None,
-    threshold_m: float = NEAR_MISS_M,
 ) -> dict[str, Any]:
     """Fly one scene and return its row."""
     result = fly_scenario_from(
         scene, sensor_threads=sensor_threads, sensor_pipeline=sensor_pipeline
     )
-    return evaluate(scene, result, threshold_m)
+    return evaluate(scene, result)
 
 
 __all__ = [
@@ -112,5 +94,4 @@ __all__ = [
     "evaluate",
     "fly_scene",
     "fly_scenario_from",
-    "near_miss_count",
 ]

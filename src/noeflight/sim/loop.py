@@ -34,7 +34,7 @@ from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
-from noeflight.guidance.safety import SafetyLayer
+from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
 from noeflight.sensing.database import InertialDatabase
@@ -275,6 +275,7 @@ class _FlightLoop:
         # the judge (conservative advancement, see NEAR_MISS_M): next tick to check
         next_check = 0
         r_body = _body_extent(body)
+        tail = tail_parts(body, body.half_width_m)
         near_misses = 0
         in_near = False
         near_t0 = 0.0
@@ -338,10 +339,7 @@ class _FlightLoop:
                 t0 = perf()
                 psi = float(quat_to_euler(x[SL_Q])[2])
                 # the body is here: nothing in its footprint rises above its lowest point
-                if safety is not None:
-                    safety.occupy(db, p_W, psi)
-                else:
-                    db.occupy((p_W[0], p_W[1]), body.half_width_m, -p_W[2] - body.skid_below_cg_m)
+                occupy_body(db, body, tail, p_W, psi)
                 gout = guidance.update(p_W.copy(), x[SL_V].copy(), psi, db)
                 if safety is not None:
                     gout, self.safety_state = safety.apply(gout, p_W, x[SL_V], psi, db)
