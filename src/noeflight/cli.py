@@ -132,8 +132,9 @@ def check(
     Exit 0 when it can be flown, 2 with one line per problem when it cannot.
     """
     from noeflight.scenario import load_scenario
+    from noeflight.scenario.variation import realize
 
-    loaded = load_scenario(scenario, overrides=set_ or (), seed=seed)
+    loaded, _ = realize(load_scenario(scenario, overrides=set_ or (), seed=seed))
     build_world = _world_builder()
     if build_world is None:
         typer.echo(

@@ -107,6 +107,9 @@ DENSITY_MAX_PER_HA = 2_500.0  # a young plantation, 2 m apart
 SPACING_MAX_M = 1000.0
 BASE_RATE_RANGE_HZ = (1.0, 1000.0)
 RATE_MIN_HZ = 0.01  # any other rate: one per 100 s at least (it must divide the base rate too)
+# [variation] (a scenario as a family): a shift beyond this is another scene, not a variation
+VARIATION_SHIFT_MAX_M = 100.0
+VARIATION_SCALE_RANGE = (0.1, 10.0)
 SEED_MAX = 2**63 - 1  # a Parquet int64 column (campaign rows)
 NAME_MAX_CHARS = 200
 
@@ -761,6 +764,25 @@ AutopilotTable = table_model(
 
 
 # ---------------------------------------------------------------------------------------------
+# [variation]: the scenario as a family, drawn from its seed (scenario/variation.py)
+# ---------------------------------------------------------------------------------------------
+class Variation(_Model):
+    """Each flight draws its own version of the scene from ``seed`` (docs/scenarios.md)."""
+
+    # every hand-placed tree, house, pole and wire moved by an offset drawn uniformly in the
+    # disc of this radius (m); a wire's end on a pole moves with the pole
+    object_shift_m: between(0, VARIATION_SHIFT_MAX_M) = 0.0  # type: ignore[valid-type]
+    # and scaled (every length of it) by a factor drawn uniformly in this range
+    size_scale: bounded_range(*VARIATION_SCALE_RANGE) = (1.0, 1.0)  # type: ignore[valid-type]
+    # the start moved by an offset drawn uniformly in the disc of this radius (m)
+    start_shift_m: between(0, VARIATION_SHIFT_MAX_M) = 0.0  # type: ignore[valid-type]
+    # the start heading turned by an angle drawn uniformly in [-this, this] (deg)
+    heading_deg: between(0, 180) = 0.0  # type: ignore[valid-type]
+    # the nominal speed (and flight.start_speed_kt) scaled by a factor drawn in this range
+    speed_scale: bounded_range(*VARIATION_SCALE_RANGE) = (1.0, 1.0)  # type: ignore[valid-type]
+
+
+# ---------------------------------------------------------------------------------------------
 # The scenario
 # ---------------------------------------------------------------------------------------------
 class Scenario(_Model):
@@ -777,6 +799,7 @@ class Scenario(_Model):
     pole: tuple[Pole, ...] = ()
     wire: tuple[Wire, ...] = ()
     region: tuple[Region, ...] = ()
+    variation: Variation | None = None
     sensor: SensorTable = SensorTable()  # type: ignore[valid-type]
     guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
     autopilot: AutopilotTable = AutopilotTable()  # type: ignore[valid-type]

@@ -37,6 +37,7 @@ from noeflight.guidance.guidance import make_guidance
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
+from noeflight.scenario.variation import VariationDraws, realize
 from noeflight.sensing.database import InertialDatabase
 from noeflight.sensing.rangefinder import RangeSensor
 from noeflight.sim.metrics import cross_track, summarise
@@ -116,6 +117,7 @@ class FlightSetup:
     schedule: RateSchedule
     x0: np.ndarray
     max_time_s: float
+    variation: VariationDraws | None = None  # what the scenario's [variation] drew
 
 
 def default_max_time_s(scenario: Scenario) -> float:
@@ -129,7 +131,9 @@ def default_max_time_s(scenario: Scenario) -> float:
 
 def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
     """Build the world, the helicopter in trim at the start, the sensor, the database, the
-    guidance and the autopilot for one flight."""
+    guidance and the autopilot for one flight. A scenario with a ``[variation]`` table is
+    first drawn from its seed (``scenario.variation.realize``): the setup holds that scene."""
+    scenario, variation = realize(scenario)
     world = build_world(scenario)
     vparams = VEHICLE_MODELS[scenario.vehicle.model]()
     body = body_shape(vparams)
@@ -197,6 +201,7 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
         schedule=schedule,
         x0=start.x0.copy(),
         max_time_s=default_max_time_s(scenario),
+        variation=variation,
     )
 
 
@@ -224,7 +229,10 @@ def fly(
     setup = prepare(scenario, sensor_threads=sensor_threads)
     loop = _FlightLoop(setup, snapshots, progress, wall0, sensor_pipeline)
     loop.timing["setup"] = time.perf_counter() - wall0  # world, trim, components
-    return loop.run()
+    result = loop.run()
+    if setup.variation is not None:
+        result.summary["variation"] = setup.variation.as_dict()
+    return result
 
 
 class _FlightLoop:
