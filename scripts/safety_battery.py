@@ -5,6 +5,7 @@
     .venv/bin/python scripts/safety_battery.py walls streets    # some families
     .venv/bin/python scripts/safety_battery.py --match toward   # scenes whose name has it
     .venv/bin/python scripts/safety_battery.py --out rows.parquet --set guidance.law=vfh
+    .venv/bin/python scripts/safety_battery.py hills --hills density_per_ha=2   # sparser woods
 
 One flight at a time on one sensor thread (the machine is shared). Per family: scenes,
 collisions, near misses (episodes under 1.5 m clearance), reached rate with its 95 % Wilson
@@ -25,6 +26,9 @@ from noeflight.campaign.stats import wilson_interval
 from noeflight.scenario.families import FAMILIES, Scene, all_families, family
 from noeflight.scenario.load import scenario_from_dict, scenario_to_dict
 from noeflight.sim.battery import NEAR_MISS_M, ROW_COLUMNS, fly_scene
+
+_HILLS_KEYS = ("density_per_ha", "amplitude_m", "wavelength_m", "route_m", "speed_kt",
+               "clearance_ft")  # fmt: skip
 
 
 def _with_overrides(scene: Scene, overrides: list[str]) -> Scene:
@@ -80,18 +84,42 @@ def main(argv: list[str] | None = None) -> int:
         metavar="KEY=VALUE",
         help="a scenario override applied to every scene (repeatable)",
     )
+    ap.add_argument(
+        "--hills",
+        dest="hills_kw",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a keyword of the hills scenes (repeatable): density_per_ha, amplitude_m, "
+        "wavelength_m, route_m, speed_kt, clearance_ft",
+    )
     ap.add_argument("--out", help="write every row to this parquet file")
     ap.add_argument("--quiet", action="store_true", help="no line per flight")
     args = ap.parse_args(argv)
+    hills_kw = {}
+    for item in args.hills_kw:
+        key, sep, value = item.partition("=")
+        if not sep or key not in _HILLS_KEYS:
+            print(f"--hills {item!r}: expected KEY=VALUE, KEY one of {', '.join(_HILLS_KEYS)}",
+                  file=sys.stderr)  # fmt: skip
+            return 2
+        try:
+            hills_kw[key] = float(value)
+        except ValueError:
+            print(f"--hills {item!r}: {value!r} is not a number", file=sys.stderr)
+            return 2
 
     if args.families:
         scenes = []
         for name in args.families:
             scenes += (
-                family(name, seeds=range(args.seed + 1, args.seed + 7))
+                family(name, seeds=range(args.seed + 1, args.seed + 7), **hills_kw)
                 if name == "hills"
                 else family(name, seed=args.seed)
             )
+    elif hills_kw:
+        print("--hills needs the hills family named", file=sys.stderr)
+        return 2
     else:
         scenes = all_families(args.seed)
     scenes = [_with_overrides(s, args.overrides) for s in scenes if args.match in s.name]
