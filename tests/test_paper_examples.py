@@ -117,6 +117,8 @@ def test_fig7_passes_the_two_trees_on_its_right_and_goes_through_the_opening(fli
     in_lane = (n > LANE_N[0]) & (n < LANE_N[1]) & (e > T_EAST_EDGE_E)
     assert in_lane.any()
     assert "contour" not in s["counts"]  # no climb
+    # the scene's gates (fig7.toml) name it: through the opening, round G's east end
+    assert s["gates_crossed"] == ["opening", "round_east_end"]
 
 
 @pytest.mark.slow
@@ -133,6 +135,8 @@ def test_fig8_goes_around_the_whole_group_early(flights, model):
     abeam = np.abs(n - T_NORTH) < T_HALF_N
     assert abeam.any() and np.all(e[abeam] > T_EAST_EDGE_E)  # T on the left: not in the bay
     assert "contour" not in s["counts"] and "hover_turn" not in s["counts"]
+    # the gates (fig8.toml): round the whole group, decided at T's row, before the group
+    assert s["gates_crossed"] == ["round_early", "round_east_end"]
 
 
 @pytest.mark.slow
@@ -159,3 +163,6 @@ def test_fig9_enters_like_fig7_finds_the_dead_end_late_and_climbs_over(flights, 
     # Over the crowns ahead (12 m trees): the centre of gravity well above them at the group.
     over = (n > G_FRONT_N) & (n < G_FRONT_N + 28.0)
     assert over.any() and np.min(r.column("h_agl_m")[over]) > 12.0
+    # the gates (fig9.toml): over the trees, above their 12 m, and through no other gate
+    assert s["gates_crossed"] == ["over_trees"]
+    assert all(g["above"] for g in s["gates"])

@@ -113,6 +113,25 @@ def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1
         "Near miss: the body came within 1.5 m of the world at least once (summary near_misses).",
         "",
     ]
+    gated = [g for g in stats if g.gates]
+    if gated:
+        lines += [
+            f"{'#' * (level + 1)} Gates",
+            "",
+            "| case | gate | crossed | crossed above its height |",
+            "| --- | --- | --- | --- |",
+        ]
+        for g in gated:
+            for gr in g.gates:
+                above = "-" if gr.above is None else fmt_rate(gr.above)
+                label = g.label.replace("|", "\\|")
+                lines.append(f"| {label} | {gr.gate} | {fmt_rate(gr.crossed)} | {above} |")
+        lines += [
+            "",
+            "A gate's rate: the flights that crossed its segment at least once (summary gates); "
+            "above: at least once with the centre of gravity above the gate's `above_m`.",
+            "",
+        ]
     return "\n".join(lines)
 
 

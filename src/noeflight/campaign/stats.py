@@ -5,6 +5,7 @@ Rates are over the flights that finished (status ``ok``); failed flights are cou
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -55,6 +56,16 @@ class Rate:
 
 
 @dataclass(frozen=True)
+class GateRate:
+    """One ``[[gate]]`` over a group: flights that crossed it, and (for a gate with
+    ``above_m``) flights that crossed it above that height at least once."""
+
+    gate: str
+    crossed: Rate
+    above: Rate | None
+
+
+@dataclass(frozen=True)
 class GroupStats:
     """Statistics of a group of flights (one case, or all flights with one swept value)."""
 
@@ -75,6 +86,41 @@ class GroupStats:
     cross_track_max_m: float = math.nan
     # Flights with at least one near miss (summary near_misses > 0, issue 9).
     near_miss: Rate = Rate(0, 0)
+    # The scenario's gates, in the order first met (summary gates, sim/gates.py).
+    gates: tuple[GateRate, ...] = ()
+
+
+def _gate_list(row: dict) -> list[dict]:
+    """A row's ``gates`` (JSON text in the rows' table, a list in a summary)."""
+    g = row.get("gates")
+    if isinstance(g, str):
+        g = json.loads(g)
+    return list(g or ())
+
+
+def gate_rates(ok: list[dict]) -> tuple[GateRate, ...]:
+    """Each gate any of the flights crossed (by name, first met first) rated over them all."""
+    names: list[str] = []
+    above_judged: set[str] = set()
+    per_flight = []
+    for r in ok:
+        crossings = _gate_list(r)
+        per_flight.append(crossings)
+        for c in crossings:
+            if c["gate"] not in names:
+                names.append(c["gate"])
+            if c.get("above") is not None:
+                above_judged.add(c["gate"])
+    n = len(ok)
+    out = []
+    for name in names:
+        crossed = sum(1 for cs in per_flight if any(c["gate"] == name for c in cs))
+        above = None
+        if name in above_judged:
+            k = sum(1 for cs in per_flight if any(c["gate"] == name and c["above"] for c in cs))
+            above = Rate(k, n)
+        out.append(GateRate(name, Rate(crossed, n), above))
+    return tuple(out)
 
 
 def _col(rows: list[dict], name: str) -> np.ndarray:
@@ -109,6 +155,7 @@ def group_stats(label: str, values: tuple, rows: list[dict]) -> GroupStats:
         cross_track_mean_m=_nanstat(np.mean, _col(ok, "max_cross_track_m")),
         cross_track_max_m=_nanstat(np.max, _col(ok, "max_cross_track_m")),
         near_miss=Rate(near, n),
+        gates=gate_rates(ok),
     )
 
 

@@ -107,6 +107,7 @@ DENSITY_MAX_PER_HA = 2_500.0  # a young plantation, 2 m apart
 SPACING_MAX_M = 1000.0
 BASE_RATE_RANGE_HZ = (1.0, 1000.0)
 RATE_MIN_HZ = 0.01  # any other rate: one per 100 s at least (it must divide the base rate too)
+GATE_ABOVE_MAX_M = 1000.0  # a gate's height: within the NOE band (500 ft) and well beyond
 # [variation] (a scenario as a family): a shift beyond this is another scene, not a variation
 VARIATION_SHIFT_MAX_M = 100.0
 VARIATION_SCALE_RANGE = (0.1, 10.0)
@@ -764,6 +765,26 @@ AutopilotTable = table_model(
 
 
 # ---------------------------------------------------------------------------------------------
+# [[gate]]: named segments whose crossings summary.json lists (sim/gates.py)
+# ---------------------------------------------------------------------------------------------
+class Gate(_Model):
+    name: Annotated[StrictStr, Field(min_length=1, max_length=NAME_MAX_CHARS)]
+    from_: Point = Field(alias="from")  # [north, east]
+    to: Point
+    # the crossing is also judged "above" when the centre of gravity is more than this above
+    # the ground there (e.g. over trees of that height); None: not judged
+    above_m: between(0, GATE_ABOVE_MAX_M) | None = None  # type: ignore[valid-type]
+
+    @model_validator(mode="after")
+    def _not_degenerate(self) -> Gate:
+        problems = _Problems()
+        if math.hypot(self.to[0] - self.from_[0], self.to[1] - self.from_[1]) <= GEOMETRY_EPS_M:
+            problems.add(("to",), "must differ from `from` (a gate of length 0)", self.to)
+        problems.raise_if_any("Gate")
+        return self
+
+
+# ---------------------------------------------------------------------------------------------
 # [variation]: the scenario as a family, drawn from its seed (scenario/variation.py)
 # ---------------------------------------------------------------------------------------------
 class Variation(_Model):
@@ -800,6 +821,7 @@ class Scenario(_Model):
     wire: tuple[Wire, ...] = ()
     region: tuple[Region, ...] = ()
     variation: Variation | None = None
+    gate: tuple[Gate, ...] = ()
     sensor: SensorTable = SensorTable()  # type: ignore[valid-type]
     guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
     autopilot: AutopilotTable = AutopilotTable()  # type: ignore[valid-type]
@@ -847,6 +869,17 @@ class Scenario(_Model):
                     f"(base / rate = {ratio:g} is not a whole number)",
                     hz,
                 )
+        problems.raise_if_any("Scenario")
+        return self
+
+    @model_validator(mode="after")
+    def _gate_names_unique(self) -> Scenario:
+        problems = _Problems()
+        seen: set[str] = set()
+        for i, g in enumerate(self.gate):
+            if g.name in seen:
+                problems.add(("gate", i, "name"), f"{g.name!r} names an earlier gate too")
+            seen.add(g.name)
         problems.raise_if_any("Scenario")
         return self
 

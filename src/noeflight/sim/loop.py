@@ -40,6 +40,7 @@ from noeflight.scenario.schema import Scenario
 from noeflight.scenario.variation import VariationDraws, realize
 from noeflight.sensing.database import InertialDatabase
 from noeflight.sensing.rangefinder import RangeSensor
+from noeflight.sim.gates import GateJudge
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.outcome import Outcome
 from noeflight.sim.rates import RateSchedule
@@ -289,6 +290,8 @@ class _FlightLoop:
         near_t0 = 0.0
         near_min = math.inf
         distance = 0.0
+        gates = GateJudge(sc.gate, world.ground_height)
+        self.gates = gates
         self.safety_state = None
         outcome = Outcome.TIMEOUT
         message = Outcome.TIMEOUT.message
@@ -391,10 +394,12 @@ class _FlightLoop:
                 self.progress(t, s.max_time_s, decisions)
             # -- integrate (Sec. III.A)
             t0 = perf()
-            x_prev0, x_prev1 = x[0], x[1]
+            x_prev0, x_prev1, x_prev2 = x[0], x[1], x[2]
             x = heli.step(stick, dt)
             k += 1
             distance += math.hypot(x[0] - x_prev0, x[1] - x_prev1)
+            if gates:  # the [[gate]] crossings of this tick (sim/gates.py)
+                gates.step(t, dt, x_prev0, x_prev1, -x_prev2, x[0], x[1], -x[2])
             t1 = perf()
             T["plant"] += t1 - t0
             # -- judge: envelope, collision, goal
@@ -519,6 +524,8 @@ class _FlightLoop:
         summary["distance_m"] = float(getattr(self, "distance_m", summary["distance_m"]))
         summary["near_misses"] = int(getattr(self, "near_misses", 0))
         summary["near_miss_threshold_m"] = NEAR_MISS_M
+        if sc.gate:
+            summary.update(self.gates.summary())
         return FlightResult(
             scenario_name=sc.name,
             scenario_toml=dump_scenario(sc),
