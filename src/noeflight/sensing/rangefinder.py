@@ -254,6 +254,12 @@ class RangeSensor:
         self._pending = PendingScan(self, job, R_WB, o_W, o32)
         return self._pending
 
+    def settle(self) -> None:
+        """Wait for a frame still being cast (a flight stopped between ``scan_start`` and
+        ``finish``, e.g. an environment reset mid-episode)."""
+        if self._pending is not None:
+            self._pending.finish()
+
     def _prepare_rays(self, p_W, R_WB):
         R_WB = np.array(R_WB, dtype=float)  # a copy: the frame keeps its own
         o_W = self.origin_W(p_W, R_WB)

@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -100,6 +101,18 @@ _GUIDANCE_COLUMNS = (
 )
 
 
+class GuidanceTick(NamedTuple):
+    """Where ``_FlightLoop.cycles`` pauses: a guidance cycle about to run (base tick ``k``,
+    ``t_s = k * dt``, the plant state ``x`` (read only), heading ``psi_rad``, the near-miss
+    episodes counted so far)."""
+
+    k: int
+    t_s: float
+    x: np.ndarray
+    psi_rad: float
+    near_misses: int
+
+
 @dataclass
 class FlightSetup:
     """Everything one flight is built from (exposed for tests and benchmarks)."""
@@ -127,10 +140,12 @@ def default_max_time_s(scenario: Scenario) -> float:
     return TIMEOUT_FACTOR * length / scenario.flight.speed_mps + TIMEOUT_ALLOWANCE_S
 
 
-def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
+def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> FlightSetup:
     """Build the world, the helicopter in trim at the start, the sensor, the database, the
-    guidance and the autopilot for one flight."""
-    world = build_world(scenario)
+    guidance and the autopilot for one flight. ``world``: the scenario's world already built
+    (``build_world(scenario)``: it holds no flight's state, so flights of one scenario and
+    seed may share it)."""
+    world = build_world(scenario) if world is None else world
     vparams = VEHICLE_MODELS[scenario.vehicle.model]()
     body = body_shape(vparams)
     sp = scenario.sensor_params()
@@ -227,6 +242,17 @@ def fly(
     return loop.run()
 
 
+def flight_cycles(
+    setup: FlightSetup, *, sensor_pipeline: bool | None = None
+) -> Generator[GuidanceTick, None, FlightResult]:
+    """The closed loop of ``fly`` on a prepared setup (``prepare``, whose guidance and sensor
+    the caller may have replaced), paused at each guidance cycle (``_FlightLoop.cycles``).
+    ``sensor_pipeline`` as in ``fly``."""
+    if sensor_pipeline is None:
+        sensor_pipeline = setup.scenario.sim.sensor_pipeline
+    return _FlightLoop(setup, (), None, time.perf_counter(), sensor_pipeline).cycles()
+
+
 class _FlightLoop:
     def __init__(
         self, s: FlightSetup, snapshots, progress, wall0: float, sensor_pipeline: bool = False
@@ -243,6 +269,22 @@ class _FlightLoop:
         )
 
     def run(self) -> FlightResult:
+        """Fly to the end: every guidance cycle of ``cycles()`` in turn."""
+        cycles = self.cycles()
+        while True:
+            try:
+                next(cycles)
+            except StopIteration as end:
+                return end.value
+
+    def cycles(self) -> Generator[GuidanceTick, None, FlightResult]:
+        """The closed loop, paused at each guidance cycle (the loop's order, written once).
+
+        Yields a ``GuidanceTick`` after sensing, mapping and marking the body's footprint and
+        just before ``guidance.update``: whoever drives the loop one cycle at a time (the gym
+        environment: ``noeflight.gym``) reads the state and the database there and sets its
+        law's command; ``run`` just goes on. Returns the ``FlightResult`` at the end.
+        """
         s = self.s
         sc = s.scenario
         sched = s.schedule
@@ -340,6 +382,9 @@ class _FlightLoop:
                 psi = float(quat_to_euler(x[SL_Q])[2])
                 # the body is here: nothing in its footprint rises above its lowest point
                 occupy_body(db, body, tail, p_W, psi)
+                T["guidance"] += perf() - t0
+                yield GuidanceTick(k, t, x, psi, near_misses)
+                t0 = perf()
                 gout = guidance.update(p_W.copy(), x[SL_V].copy(), psi, db)
                 if safety is not None:
                     gout, self.safety_state = safety.apply(gout, p_W, x[SL_V], psi, db)
@@ -585,4 +630,11 @@ def _collision_message(t: float, p_W) -> str:
     return f"t = {t:.2f} s at north {p_W[0]:.1f} m, east {p_W[1]:.1f} m, h {-p_W[2]:.1f} m"
 
 
-__all__ = ["FlightSetup", "default_max_time_s", "fly", "prepare"]
+__all__ = [
+    "FlightSetup",
+    "GuidanceTick",
+    "default_max_time_s",
+    "flight_cycles",
+    "fly",
+    "prepare",
+]
