@@ -344,6 +344,56 @@ def report(
 
 
 @app.command()
+def export(
+    flight_dir: Annotated[Path, typer.Argument(help="A flight folder written by `noe fly`.")],
+    rrd: Annotated[
+        bool, typer.Option("--rrd", help="Write DIR/flight.rrd (rerun; noeflight[export]).")
+    ] = False,
+    mcap: Annotated[
+        bool,
+        typer.Option("--mcap", help="Write DIR/flight.mcap (Foxglove schemas; noeflight[export])."),
+    ] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Write the files into this folder instead of DIR."),
+    ] = None,
+    sensor: Annotated[
+        bool,
+        typer.Option(
+            "--sensor/--no-sensor",
+            help="Fly the scenario again for the range images and the database over time "
+            "(checked to be the saved flight), or export the saved track and events only.",
+        ),
+    ] = True,
+) -> None:
+    """Replays of a saved flight folder for rerun (--rrd) and Foxglove (--mcap)."""
+    import time
+
+    from noeflight.export import MCAP_FILE, RRD_FILE, export_flight
+    from noeflight.scenario.errors import ScenarioError
+
+    if not (rrd or mcap):
+        raise ScenarioError(["noe export: say --rrd, --mcap or both"])
+    target = out if out is not None else flight_dir
+    if out is not None:
+        make_out_dir(out, "--out")
+    t0 = time.perf_counter()
+    paths = {
+        "rrd": target / RRD_FILE if rrd else None,
+        "mcap": target / MCAP_FILE if mcap else None,
+    }
+    replay = export_flight(flight_dir, rrd=paths["rrd"], mcap=paths["mcap"], sensor=sensor)
+    wall = time.perf_counter() - t0
+    for p in paths.values():
+        if p is not None:
+            typer.echo(f"{p}: {p.stat().st_size / 1e6:.1f} MB")
+    typer.echo(
+        f"{flight_dir}: exported in {wall:.1f} s ({len(replay.range_images)} range images, "
+        f"{len(replay.databases)} database maps, {len(replay.result.events)} events)"
+    )
+
+
+@app.command()
 def campaign(
     spec: Annotated[str, typer.Argument(help="The campaign spec (TOML), see cli.md.")],
     out: Annotated[
