@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-time (idempotent) set-up of a fresh Debian machine: system packages, a virtual
-# environment in .venv and the project installed into it with its test tools and the
-# optional JSBSim plant (so the tests fly it too).
+# environment in .venv and the project installed into it with its test tools, the
+# optional JSBSim plant, the gym environment and the export writers (the tests use them all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -21,6 +21,6 @@ fi
 stamp=.venv/.noeflight-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e ".[dev,jsbsim]"
+  .venv/bin/python -m pip install -q -e ".[dev,jsbsim,gym,export]"
   touch "$stamp"
 fi

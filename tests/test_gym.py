@@ -183,3 +183,12 @@ def test_paper_law_policy_through_the_box_action_flies_fig7_within_a_few_metres(
     kinds = [e.kind for e in result.events if e.kind in ("turn_left", "turn_right")]
     ref_kinds = [e.kind for e in fig7_fly.events if e.kind in ("turn_left", "turn_right")]
     assert kinds[:1] == ref_kinds[:1] == ["turn_left"]
+
+
+def test_random_policy_example_runs(capsys):
+    import runpy
+
+    ns = runpy.run_path(str(Path(__file__).parent.parent / "examples" / "gym" / "random_policy.py"))
+    ns["main"](SHORT, "1")
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("episode 0 (scenario seed ") and "progress" in line
