@@ -80,8 +80,9 @@ def test_observation_has_its_documented_layout_and_stays_in_bounds():
     env.close()
 
 
-def test_vector_api_steps_two_environments():
-    envs = gym.make_vec("noeflight/Noe-v0", num_envs=2, vectorization_mode="sync", scenarios=SHORT)
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_api_steps_two_environments(mode):
+    envs = gym.make_vec("noeflight/Noe-v0", num_envs=2, vectorization_mode=mode, scenarios=SHORT)
     obs, info = envs.reset(seed=[1, 2])
     assert obs["range_map_m"].shape == (2, 360)
     envs.action_space.seed(0)
