@@ -48,7 +48,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from noeflight.control.params import AutopilotParams
 from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
-from noeflight.sensing.params import SensorParams
+from noeflight.sensing.params import RAY_CASTERS, SensorParams
 from noeflight.units import ft_to_m, kt_to_mps
 
 # ---------------------------------------------------------------------------------------------
@@ -683,7 +683,10 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "max_heading_rate_deg_s": {"gt": 0, "le": 360},
 }
 # Fields whose value must be one of a fixed set of names.
-CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("guidance", "law"): KNOWN_LAWS}
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("guidance", "law"): KNOWN_LAWS,
+    ("sensor", "ray_caster"): RAY_CASTERS,
+}
 
 _STRICT = {float: StrictFloat, int: StrictInt, str: StrictStr, bool: StrictBool}
 

@@ -8,6 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The ray casters of the range image (SensorParams.ray_caster; noeflight.world.World):
+# "packet" casts in Embree packets of 16 from a compiled loop (noeflight.world.embree_packets);
+# "embreex" calls the embreex wheel, one rtcIntersect1 per ray: the reference, and the
+# fallback (logged once) when the packet caster cannot load. Both give the same distances.
+RAY_CASTERS = ("packet", "embreex")
+
 
 @dataclass(frozen=True)
 class SensorParams:
@@ -27,6 +33,8 @@ class SensorParams:
     # ~32 m on (4 s ahead at 15 kt; the guidance's reference point is 46 m ahead, within the
     # 250 m range). See rangefinder.py for the geometry.
     look_down_deg: float = 10.0
+    # How the rays are cast (RAY_CASTERS above): the same Embree, the same triangles.
+    ray_caster: str = "packet"
 
 
 @dataclass(frozen=True)

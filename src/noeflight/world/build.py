@@ -200,7 +200,14 @@ def build_world(
     if problems:
         raise ScenarioError(problems)
     solids = [s.solid(terrain) for s in specs]
-    world = World(terrain, solids, extent, prior_posting_m=posting)
+    sensor = _get(scenario, "sensor")
+    world = World(
+        terrain,
+        solids,
+        extent,
+        prior_posting_m=posting,
+        ray_caster=str(_get(sensor, "ray_caster", "packet") or "packet"),
+    )
     if hasattr(scenario, "route") and hasattr(scenario, "initial_heading_rad"):
         problems = start_problems(scenario, world, src)
         if problems:

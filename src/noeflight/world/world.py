@@ -10,6 +10,7 @@ Coordinates: W is north-east-down (z down); every height answered here is up (-z
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -19,7 +20,9 @@ from embreex import rtcore_scene as _rtcs
 from embreex.mesh_construction import TriangleMesh
 from numba import njit
 
+from noeflight.sensing.params import RAY_CASTERS
 from noeflight.world import clearance as C
+from noeflight.world.embree_packets import PacketCasterUnavailable, PacketScene
 from noeflight.world.obstacles import Solid
 from noeflight.world.prims import PRIM_WIDTH, prim_top
 from noeflight.world.terrain import GridTerrain, Terrain, sample_prior, terrain_eval
@@ -45,6 +48,8 @@ CAST_MIN_RAYS_PER_CHUNK = 256
 # How long the caller waits for a helper thread to start (a busy machine may not schedule it;
 # the caller then starts alone and the helper joins when it can): ~ a thread wake-up.
 CAST_START_WAIT_S = 0.5e-3
+log = logging.getLogger(__name__)
+_FALLBACKS_LOGGED: set[str] = set()  # each reason is logged once per process
 
 
 def terrain_spacing(terrain: Terrain) -> float:
@@ -124,8 +129,9 @@ def _halving_bounds(n: int, min_chunk: int) -> np.ndarray:
 class RayCastJob:
     """A ray cast running on helper threads (``World.cast_rays_start``)."""
 
-    def __init__(self, world, o, d, out, bounds, nxt, futures, max_range_m):
+    def __init__(self, world, o, d, out, bounds, nxt, futures, max_range_m, caster):
         self._world = world
+        self._caster = caster
         self._args = (o, d, out, bounds, nxt)
         self._futures = futures
         self._max_range_m = max_range_m
@@ -134,7 +140,7 @@ class RayCastJob:
     def finish(self) -> np.ndarray:
         """Help with the chunks left, wait for the helpers; the distances (float32)."""
         if self._result is None:
-            self._world._run_chunks(*self._args, None)
+            self._world._run_chunks(*self._args, None, self._caster)
             for f in self._futures:
                 f.result()
             out = self._args[2]
@@ -148,7 +154,9 @@ class World:
     """Terrain + prior + obstacles + the Embree scene; built once.
 
     ``extent`` = (n_min, n_max, e_min, e_max) in metres: the terrain is triangulated over it
-    (the sensor sees no ground outside), the prior covers it.
+    (the sensor sees no ground outside), the prior covers it. ``ray_caster`` (one of
+    RAY_CASTERS) casts the sensor's rays; "packet" falls back to "embreex", logged once, when
+    it cannot load (``ray_caster`` then says "embreex" and ``ray_caster_fallback`` why).
     """
 
     def __init__(
@@ -158,7 +166,10 @@ class World:
         extent: tuple[float, float, float, float],
         prior_posting_m: float = DEFAULT_PRIOR_POSTING_M,
         terrain_spacing_m: float | None = None,
+        ray_caster: str = "packet",
     ):
+        if ray_caster not in RAY_CASTERS:
+            raise ValueError(f"ray_caster must be one of {RAY_CASTERS} (got {ray_caster!r})")
         self.terrain = terrain
         self.objects = list(objects)
         self.extent = tuple(float(v) for v in extent)
@@ -176,11 +187,15 @@ class World:
         self._boxes, self._cell_start, self._cell_items, self._gp = C.build_cull_grid(
             self.prims, self.extent, CULL_CELL_M
         )
-        self._build_scene(terrain_spacing_m)
         self._pool: ThreadPoolExecutor | None = None
+        self._embreex_scene = None
+        self._packets: PacketScene | None = None
+        self._build_mesh(terrain_spacing_m)
+        self.ray_caster_fallback: str | None = None
+        self.ray_caster = self._load_caster(ray_caster)
 
     # ------------------------------------------------------------------ scene
-    def _build_scene(self, spacing: float | None) -> None:
+    def _build_mesh(self, spacing: float | None) -> None:
         s = terrain_spacing(self.terrain) if spacing is None else float(spacing)
         n_min, n_max, e_min, e_max = self.extent
         ni = max(2, math.ceil((n_max - n_min) / s) + 1)
@@ -209,15 +224,59 @@ class World:
         self._tris = np.ascontiguousarray(np.concatenate(ts), dtype=np.int32)
         self.n_terrain_triangles = len(tris)
         self.n_triangles = len(self._tris)
-        self.scene = _rtcs.EmbreeScene()
-        self._mesh = TriangleMesh(self.scene, self._verts, self._tris)
-        # commit now (embreex commits on the first run): one dummy ray
-        self.scene.run(
-            np.zeros((1, 3), np.float32),
-            np.array([[0, 0, 1]], np.float32),
-            dists=np.zeros(1, np.float32),
-            query="DISTANCE",
-        )
+
+    def _load_caster(self, name: str) -> str:
+        """Build the scene of the caster ``name``; the packet caster falls back to embreex
+        (logged once per reason). Returns the caster in use."""
+        if name == "packet":
+            try:
+                self._packets = PacketScene.build(self._verts, self._tris)
+                return "packet"
+            except PacketCasterUnavailable as e:
+                self.ray_caster_fallback = str(e)
+                if str(e) not in _FALLBACKS_LOGGED:
+                    _FALLBACKS_LOGGED.add(str(e))
+                    log.warning(
+                        "packet ray caster unavailable (%s): the sensor casts with embreex", e
+                    )
+        _ = self.scene  # build and commit now, not in the first frame
+        return "embreex"
+
+    @property
+    def scene(self):
+        """The ``embreex`` scene of the triangles (built and committed on first use: the
+        reference caster, and the fallback)."""
+        if self._embreex_scene is None:
+            scene = _rtcs.EmbreeScene()
+            self._mesh = TriangleMesh(scene, self._verts, self._tris)
+            # commit now (embreex commits on the first run): one dummy ray
+            scene.run(
+                np.zeros((1, 3), np.float32),
+                np.array([[0, 0, 1]], np.float32),
+                dists=np.zeros(1, np.float32),
+                query="DISTANCE",
+            )
+            self._embreex_scene = scene
+        return self._embreex_scene
+
+    def _caster_of(self, caster: str | None) -> str:
+        if caster is None:
+            return self.ray_caster
+        if caster not in RAY_CASTERS:
+            raise ValueError(f"caster must be one of {RAY_CASTERS} (got {caster!r})")
+        if caster == "packet" and self._packets is None:
+            raise RuntimeError(
+                f"the packet caster is not loaded here ({self.ray_caster_fallback or 'not asked'})"
+            )
+        return caster
+
+    def _cast(self, caster: str, o, d, out, i0: int, i1: int) -> None:
+        """Rays i0:i1 with ``caster``: ``out`` holds their tfar and receives the distances."""
+        if caster == "packet":
+            self._packets.cast(o, d, out, i0, i1)
+        else:
+            # slices are views: Embree writes the distances into ``out`` in place
+            self.scene.run(o[i0:i1], d[i0:i1], dists=out[i0:i1], query="DISTANCE")
 
     @property
     def terrain_mesh_error_m(self) -> float:
@@ -245,17 +304,21 @@ class World:
         dirs_W: np.ndarray,
         threads: int = 1,
         max_range_m: float = np.inf,
+        caster: str | None = None,
     ) -> np.ndarray:
         """Distance (float32, m) along each unit ray to the first hit; inf when none within
         ``max_range_m``. origins_W, dirs_W: (N, 3) float32 (other dtypes are converted).
+        ``caster``: one of RAY_CASTERS, None for the world's ``ray_caster``.
 
-        ``threads`` > 1 shares the batch between that many threads (Embree releases the
+        ``threads`` > 1 shares the batch between that many threads (both casters release the
         GIL): the rays are cut into ``threads * CAST_CHUNKS_PER_THREAD`` contiguous chunks and
         each thread, the caller's included, casts the next chunk not yet taken until none is
         left. Taking chunks as they come balances the load: a sensor frame's sky rows cost
         far more than its ground rows (two fixed halves were measured no faster than one
-        thread), and a thread the OS does not schedule delays nothing. Every ray is cast
-        alone (rtcIntersect1), so the distances do not depend on the split."""
+        thread), and a thread the OS does not schedule delays nothing. Every ray is cast on
+        its own (rtcIntersect1, or its own lane of a packet), so the distances do not depend
+        on the split."""
+        caster = self._caster_of(caster)
         if (
             threads <= 1
             or len(origins_W) < CAST_MIN_RAYS_PER_CHUNK * CAST_CHUNKS_PER_THREAD * threads
@@ -263,12 +326,17 @@ class World:
             o = np.ascontiguousarray(origins_W, dtype=np.float32)
             d = np.ascontiguousarray(dirs_W, dtype=np.float32)
             out = np.full(len(o), max_range_m, dtype=np.float32)
-            self.scene.run(o, d, dists=out, query="DISTANCE")
+            self._cast(caster, o, d, out, 0, len(o))
             if np.isfinite(max_range_m):
                 out[out >= np.float32(max_range_m)] = np.inf
             return out
         return self.cast_rays_start(
-            origins_W, dirs_W, helpers=threads - 1, max_range_m=max_range_m, wait_start=True
+            origins_W,
+            dirs_W,
+            helpers=threads - 1,
+            max_range_m=max_range_m,
+            wait_start=True,
+            caster=caster,
         ).finish()
 
     def cast_rays_start(
@@ -278,6 +346,7 @@ class World:
         helpers: int = 1,
         max_range_m: float = np.inf,
         wait_start: bool = False,
+        caster: str | None = None,
     ) -> RayCastJob:
         """Start casting on ``helpers`` background threads and return at once; the job's
         ``finish()`` casts what the helpers have not taken yet on the caller's thread, waits
@@ -285,6 +354,7 @@ class World:
         must not change until ``finish()`` has returned. ``wait_start``: wait (at most
         CAST_START_WAIT_S) for each helper to hold the GIL before returning (``cast_rays``
         finishes at once: otherwise the caller takes every chunk, see ``cast_rays``)."""
+        caster = self._caster_of(caster)
         o = np.ascontiguousarray(origins_W, dtype=np.float32)
         d = np.ascontiguousarray(dirs_W, dtype=np.float32)
         n = len(o)
@@ -304,7 +374,7 @@ class World:
         nxt = itertools.count()  # next(count) is atomic under the GIL
         started = threading.Semaphore(0)
         futs = [
-            self._pool.submit(self._run_chunks, o, d, out, bounds, nxt, started)
+            self._pool.submit(self._run_chunks, o, d, out, bounds, nxt, started, caster)
             for _ in range(helpers)
         ]
         if wait_start:
@@ -313,15 +383,13 @@ class World:
             # 0.03-0.3 ms each, releasing and retaking the GIL) casts the whole frame alone.
             for _ in futs:
                 started.acquire(timeout=CAST_START_WAIT_S)
-        return RayCastJob(self, o, d, out, bounds, nxt, futs, max_range_m)
+        return RayCastJob(self, o, d, out, bounds, nxt, futs, max_range_m, caster)
 
-    def _run_chunks(self, o, d, out, bounds, nxt, started) -> None:
+    def _run_chunks(self, o, d, out, bounds, nxt, started, caster) -> None:
         if started is not None:
             started.release()
         while (c := next(nxt)) < len(bounds) - 1:
-            i0, i1 = bounds[c], bounds[c + 1]
-            # slices are views: Embree writes the distances into ``out`` in place
-            self.scene.run(o[i0:i1], d[i0:i1], dists=out[i0:i1], query="DISTANCE")
+            self._cast(caster, o, d, out, int(bounds[c]), int(bounds[c + 1]))
 
     # ------------------------------------------------------------------ heights
     def ground_height(self, n, e) -> np.ndarray:
@@ -380,3 +448,6 @@ class World:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        if self._packets is not None:
+            self._packets.close()
+            self._packets = None
