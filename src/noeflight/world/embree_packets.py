@@ -44,15 +44,17 @@ that does not come back where it must); ``noeflight.world.World`` then falls bac
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import glob
 import os
 import threading
+import weakref
 from typing import NamedTuple
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import carray, njit, types
 from numba.extending import intrinsic
 
 # Packet width: 16 rays (rtcIntersect16). On a CPU without AVX-512 Embree runs a 16-wide
@@ -178,6 +180,153 @@ def _cast_packets(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, o,
             out[s + lane] = f[_TFAR + lane]
 
 
+# ------------------------------------------------------------------------------------------
+# The caster thread (PacketScene.start / finish): a frame cast while Python runs on
+# ------------------------------------------------------------------------------------------
+# A helper thread that casts in Python must take the GIL when it wakes up and when its cast
+# returns; each time the thread running the guidance hands the GIL over, and on a busy
+# machine the hand-over waits for the OS to schedule the helper (measured: the guidance
+# cycle on steep hills twice as long with a pool thread casting as without). This thread
+# never takes the GIL after it starts: it waits in compiled code on a control block (atomic
+# loads, stores and compare-and-swap on int64 words, sleeping POLL_US between looks) and casts
+# the frame posted there. Whoever claims a posted frame first casts it: the thread, or the
+# caller at finish() when the thread has not started it yet (the same distances either way).
+POLL_US = 50  # how often the idle caster thread looks for a frame (us): a frame is ~500 us
+_IDLE, _POSTED, _CLAIMED, _DONE, _STOP = 0, 1, 2, 3, 4
+# control block words: state, origins address, directions address, out address, ray count
+_CTRL_WORDS = 8
+
+
+@intrinsic
+def _atomic_load(typingctx, ctrl, i):
+    """ctrl[i] read atomically (sequentially consistent); ctrl an int64 array."""
+    sig = types.int64(ctrl, i)
+
+    def codegen(context, builder, signature, llargs):
+        ary = context.make_array(signature.args[0])(context, builder, llargs[0])
+        ptr = builder.gep(ary.data, [llargs[1]])
+        return builder.load_atomic(ptr, "seq_cst", 8)
+
+    return sig, codegen
+
+
+@intrinsic
+def _atomic_store(typingctx, ctrl, i, value):
+    """ctrl[i] = value, atomically (sequentially consistent)."""
+    sig = types.void(ctrl, i, value)
+
+    def codegen(context, builder, signature, llargs):
+        ary = context.make_array(signature.args[0])(context, builder, llargs[0])
+        ptr = builder.gep(ary.data, [llargs[1]])
+        builder.store_atomic(llargs[2], ptr, "seq_cst", 8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _atomic_cas(typingctx, ctrl, i, expected, new):
+    """ctrl[i] = new if it equals expected (atomically); True when it did."""
+    sig = types.boolean(ctrl, i, expected, new)
+
+    def codegen(context, builder, signature, llargs):
+        ary = context.make_array(signature.args[0])(context, builder, llargs[0])
+        ptr = builder.gep(ary.data, [llargs[1]])
+        res = builder.cmpxchg(ptr, llargs[2], llargs[3], "seq_cst", "seq_cst")
+        return builder.extract_value(res, 1)
+
+    return sig, codegen
+
+
+@intrinsic
+def _call_usleep(typingctx, fn, us):
+    """``usleep(us)`` of the C library, through its address."""
+    sig = types.void(fn, us)
+
+    def codegen(context, builder, signature, llargs):
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(i32, [i32])
+        f = builder.inttoptr(llargs[0], fnty.as_pointer())
+        builder.call(f, [builder.trunc(llargs[1], i32)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _f32_pointer(typingctx, addr):
+    """A float32 pointer from an address (for ``numba.carray``)."""
+    sig = types.CPointer(types.float32)(addr)
+
+    def codegen(context, builder, signature, llargs):
+        return builder.inttoptr(llargs[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@njit(nogil=True, cache=True)
+def _cast_posted(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, ctrl):
+    """Cast the frame described by the control block (its arrays by address)."""
+    n = ctrl[4]
+    o = carray(_f32_pointer(ctrl[1]), (n, 3))
+    d = carray(_f32_pointer(ctrl[2]), (n, 3))
+    out = carray(_f32_pointer(ctrl[3]), (n,))
+    _cast_packets(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, o, d, out, 0, n)
+
+
+@njit(nogil=True, cache=True)
+def _caster_thread(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, ctrl, sleep, poll):
+    """The caster thread's whole life, without the GIL: cast what is posted until told to
+    stop (see above)."""
+    while True:
+        state = _atomic_load(ctrl, 0)
+        if state == _STOP:
+            return
+        if state == _POSTED and _atomic_cas(ctrl, 0, _POSTED, _CLAIMED):
+            _cast_posted(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, ctrl)
+            _atomic_store(ctrl, 0, _DONE)
+        else:
+            _call_usleep(sleep, poll)
+
+
+@njit(nogil=True, cache=True)
+def _post(ctrl, o_addr, d_addr, out_addr, n):
+    """Describe a frame in the control block and post it (the addresses first)."""
+    ctrl[1] = o_addr
+    ctrl[2] = d_addr
+    ctrl[3] = out_addr
+    ctrl[4] = n
+    _atomic_store(ctrl, 0, _POSTED)
+
+
+@njit(nogil=True, cache=True)
+def _claim_or_wait(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, ctrl, sleep):
+    """The caller's finish(): cast the posted frame if the thread has not claimed it, or
+    wait until the thread is done; the block is idle again on return. True: cast here."""
+    here = _atomic_cas(ctrl, 0, _POSTED, _CLAIMED)
+    if here:
+        _cast_posted(fn, scene, valid_addr, rayhit_addr, args_addr, valid, f, u, ctrl)
+    else:
+        spins = 0
+        while _atomic_load(ctrl, 0) != _DONE:
+            spins += 1
+            if spins > 2000:  # a few microseconds of spinning, then sleep
+                _call_usleep(sleep, 10)
+    _atomic_store(ctrl, 0, _IDLE)
+    return here
+
+
+_LIBC = ctypes.CDLL(None)
+_USLEEP = ctypes.cast(_LIBC.usleep, ctypes.c_void_p).value
+_THREADS: weakref.WeakSet = weakref.WeakSet()
+
+
+@atexit.register
+def _stop_threads() -> None:
+    for scene in list(_THREADS):
+        scene.stop_thread()
+
+
 def library_path() -> str:
     """The Embree shared library of the ``embreex`` wheel (raises PacketCasterUnavailable)."""
     try:
@@ -248,6 +397,10 @@ class PacketScene:
         self.n_triangles = n_triangles
         self._fn = ctypes.cast(getattr(lib, f"rtcIntersect{PACKET}"), ctypes.c_void_p).value
         self._local = threading.local()
+        self._ctrl = np.zeros(_CTRL_WORDS, dtype=np.int64)
+        self._thread: threading.Thread | None = None
+        self._thread_buf: PacketBuffer | None = None
+        self._posted: tuple | None = None  # the posted frame's arrays, kept alive
         v = int(lib.rtcGetDeviceProperty(device, RTC_DEVICE_PROPERTY_VERSION))
         self.version = f"{v // 10000}.{v // 100 % 100}.{v % 100}"
 
@@ -326,8 +479,57 @@ class PacketScene:
             int(i1),
         )
 
+    # ------------------------------------------------------------------ the caster thread
+    def start(self, o: np.ndarray, d: np.ndarray, out: np.ndarray) -> None:
+        """Post the whole batch to the caster thread (started on first use) and return at
+        once; ``finish()`` returns when it is cast. The arrays must not change until then;
+        one batch at a time."""
+        if self._scene is None:
+            raise RuntimeError("PacketScene is closed")
+        if self._posted is not None:
+            raise RuntimeError("start: the previous batch is not finished")
+        for a, shape in ((o, (len(out), 3)), (d, (len(out), 3)), (out, (len(out),))):
+            if a.dtype != np.float32 or a.shape != shape or not a.flags.c_contiguous:
+                raise ValueError("start: float32 C-ordered (N, 3), (N, 3) and (N,) arrays")
+        if self._thread is None:
+            b = self._thread_buf = new_buffer()
+            self._thread = threading.Thread(
+                target=_caster_thread,
+                args=(self._fn, self._scene, b.valid_addr, b.rayhit_addr, b.args_addr,
+                      b.valid, b.f32, b.u32, self._ctrl, _USLEEP, POLL_US),
+                name="noeflight-packet-caster",
+                daemon=True,
+            )  # fmt: skip
+            self._thread.start()
+            _THREADS.add(self)
+        self._posted = (o, d, out)
+        _post(self._ctrl, o.ctypes.data, d.ctypes.data, out.ctypes.data, len(out))
+
+    def finish(self) -> bool:
+        """Wait for the batch of ``start`` (casting it here if the thread has not begun
+        it). True when it was cast here."""
+        if self._posted is None:
+            raise RuntimeError("finish: nothing started")
+        b = self.buffer()
+        here = _claim_or_wait(
+            self._fn, self._scene, b.valid_addr, b.rayhit_addr, b.args_addr,
+            b.valid, b.f32, b.u32, self._ctrl, _USLEEP,
+        )  # fmt: skip
+        self._posted = None
+        return bool(here)
+
+    def stop_thread(self) -> None:
+        """Stop the caster thread (a batch started is finished first)."""
+        if self._posted is not None:
+            self.finish()
+        if self._thread is not None:
+            _atomic_store_py(self._ctrl, _STOP)
+            self._thread.join()
+            self._thread = None
+
     def close(self) -> None:
         """Release the scene and the device (no cast may run)."""
+        self.stop_thread()
         if self._scene is not None:
             self._lib.rtcReleaseScene(self._scene)
             self._lib.rtcReleaseDevice(self._device)
@@ -338,6 +540,11 @@ class PacketScene:
             self.close()
         except Exception:
             pass
+
+
+@njit(nogil=True, cache=True)
+def _atomic_store_py(ctrl, value):
+    _atomic_store(ctrl, 0, value)
 
 
 def _error(lib, device, what: str, code: int | None = None) -> str:

@@ -140,7 +140,10 @@ class RayCastJob:
     def finish(self) -> np.ndarray:
         """Help with the chunks left, wait for the helpers; the distances (float32)."""
         if self._result is None:
-            self._world._run_chunks(*self._args, None, self._caster)
+            if self._args[3] is None:  # the packet caster's thread (World.cast_rays_start)
+                self._world._packets.finish()
+            else:
+                self._world._run_chunks(*self._args, None, self._caster)
             for f in self._futures:
                 f.result()
             out = self._args[2]
@@ -359,6 +362,11 @@ class World:
         d = np.ascontiguousarray(dirs_W, dtype=np.float32)
         n = len(o)
         out = np.full(n, max_range_m, dtype=np.float32)
+        if caster == "packet" and not wait_start:
+            # The packet caster's own thread casts the whole frame without ever taking the
+            # GIL (embree_packets, "The caster thread"): no hand-over with the guidance.
+            self._packets.start(o, d, out)
+            return RayCastJob(self, o, d, out, None, None, [], max_range_m, caster)
         helpers = max(1, int(helpers))
         if self._pool is None or self._pool._max_workers != helpers:
             if self._pool is not None:
