@@ -166,6 +166,8 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
         np.random.SeedSequence(scenario.seed, spawn_key=(SENSOR_STREAM_KEY,))
     )
     sensor = RangeSensor(sp, world, sensor_rng, threads=sensor_threads)
+    if hasattr(world, "prepare_caster"):
+        world.prepare_caster()  # the ray caster's scene, built here rather than in frame 0
     database = InertialDatabase(
         world.prior.height, (n0, e0), prior_posting_m=getattr(world.prior, "dn", None)
     )
@@ -402,6 +404,8 @@ class _FlightLoop:
             T["judge"] += perf() - t1
         if pending is not None:
             pending.finish()  # never leave a helper casting into the sensor's buffers
+        if hasattr(s.world, "stop_threads"):
+            s.world.stop_threads()  # no idle caster thread outlives the flight
         if in_near and near_t0 > 0.0:
             events.append(Event(k * dt, "near_miss", _near_detail(near_t0, k * dt, near_min)))
         self.near_misses = near_misses
@@ -518,6 +522,7 @@ class _FlightLoop:
             events=events,
             summary=summary,
             snapshots=snapshots,
+            world=s.world,
         )
 
 

@@ -139,6 +139,31 @@ class Recorder:
         self._data[column][: self.n] = values
 
     def to_table(self) -> pa.Table:
-        cols = {c: pa.array(a[: self.n]) for c, a in self._data.items()}
-        cols["mode"] = pa.array(list(self._mode[: self.n]), type=pa.string()).dictionary_encode()
-        return pa.table(cols)
+        """The log as an Arrow table: float64 columns and ``mode`` dictionary-encoded (its
+        values in order of first appearance). Built from the buffers: ``pa.array`` of a
+        numpy array or a list makes pyarrow import pandas to check for pandas types (0.3-0.8
+        s of a ``noe fly``); the table is the same (tests/test_recorder.py)."""
+        n = self.n
+        names = list(self._data)
+        cols = [_float_array(self._data[c][:n]) for c in names]
+        modes = self._mode[:n]
+        if not all(isinstance(m, str) for m in modes):
+            cols.append(pa.array(list(modes), type=pa.string()).dictionary_encode())
+        else:
+            first: dict[str, int] = {}
+            codes = np.fromiter((first.setdefault(m, len(first)) for m in modes), np.int32, n)
+            words = [m.encode("utf-8") for m in first]
+            offsets = np.zeros(len(words) + 1, dtype=np.int32)
+            offsets[1:] = np.cumsum([len(w) for w in words])
+            values = pa.StringArray.from_buffers(
+                len(words), pa.py_buffer(offsets), pa.py_buffer(b"".join(words))
+            )
+            indices = pa.Array.from_buffers(pa.int32(), n, [None, pa.py_buffer(codes)])
+            cols.append(pa.DictionaryArray.from_arrays(indices, values))
+        return pa.Table.from_arrays(cols, names=[*names, "mode"])
+
+
+def _float_array(a: np.ndarray) -> pa.Array:
+    """A float64 Arrow array of ``a`` (NaN stays NaN, no nulls), without ``pa.array``."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return pa.Array.from_buffers(pa.float64(), len(a), [None, pa.py_buffer(a)])

@@ -55,6 +55,9 @@ class FlightResult:
     events: list[Event]
     summary: dict
     snapshots: list[Snapshot] = field(default_factory=list)
+    # The true world flown (not saved; None for a loaded folder): the pictures draw it
+    # instead of building it again from the scenario.
+    world: object | None = field(default=None, repr=False, compare=False)
 
     def column(self, name: str) -> np.ndarray:
         return self.log.column(name).to_numpy()

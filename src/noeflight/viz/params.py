@@ -32,6 +32,10 @@ DECISION_MARKERS = {
     "pilot_alert": "X",
     "database_shift": "d",
 }
+# The time-history plots (plots.PLOTS draws them, in this order, as <name>.png).
+PLOT_NAMES = ("altitude", "speed", "attitude", "acceleration", "sticks", "decisions")
+# The 3D view's element id in report.html (view3d.figure_3d draws it).
+VIEW3D_DIV_ID = "noe-3d"
 # The guidance decisions proper (the others are notices shown on the timeline as ticks).
 DECISION_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
 
@@ -39,6 +43,9 @@ DECISION_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
 @dataclass(frozen=True)
 class VizParams:
     # -- matplotlib figures ----------------------------------------------------------------
+    # write_outputs draws the PNGs and the 3D view in this many forked processes at once
+    # (1: one after the other, here); the pictures are the same either way.
+    picture_processes: int = 2
     dpi: int = 120  # PNG resolution (dots per inch); 120 keeps a 10 in figure at 1200 px
     topview_width_in: float = 10.0  # the top view's width; its height follows the map
     topview_max_height_in: float = 12.0

@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 
 from noeflight.units import KT_TO_MPS, RAD_TO_DEG  # noqa: E402
 
-from .params import DECISION_COLOURS, DECISION_KINDS, VizParams  # noqa: E402
+from .params import DECISION_COLOURS, DECISION_KINDS, PLOT_NAMES, VizParams  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .track import cumulative_distance, mode_segments  # noqa: E402
 
@@ -191,21 +191,24 @@ PLOTS = {
     "sticks": plot_sticks,
     "decisions": plot_decisions,
 }
+assert tuple(PLOTS) == PLOT_NAMES
+
+
+def save_plot(name: str, result, scene: Scene, out_dir, params: VizParams | None = None):
+    """Write the plot ``name`` of PLOTS as ``<out_dir>/<name>.png``; returns the path."""
+    from pathlib import Path
+
+    params = params or VizParams()
+    fig = PLOTS[name](result, scene, params)
+    path = Path(out_dir) / f"{name}.png"
+    fig.savefig(path, dpi=params.dpi)
+    plt.close(fig)
+    return path
 
 
 def save_plots(result, scene: Scene, out_dir, params: VizParams | None = None) -> dict:
     """Write every plot as ``<out_dir>/<name>.png``; returns {name: path}."""
-    from pathlib import Path
-
-    params = params or VizParams()
-    out = {}
-    for name, fn in PLOTS.items():
-        fig = fn(result, scene, params)
-        path = Path(out_dir) / f"{name}.png"
-        fig.savefig(path, dpi=params.dpi)
-        plt.close(fig)
-        out[name] = path
-    return out
+    return {name: save_plot(name, result, scene, out_dir, params) for name in PLOTS}
 
 
 def snapshot_figure(snap, params: VizParams | None = None, cell_m: float = 2.0):

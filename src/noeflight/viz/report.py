@@ -14,15 +14,15 @@ from __future__ import annotations
 import base64
 import html
 import json
+import multiprocessing as mp
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
-from .params import DECISION_COLOURS, VizParams
-from .plots import save_plots, snapshot_figure, snapshot_name
+# matplotlib and plotly are imported where the pictures are drawn (in the workers of
+# write_outputs): the process that flew does not pay their import (0.4-1.3 s) on its own.
+from .params import DECISION_COLOURS, PLOT_NAMES, VIEW3D_DIV_ID, VizParams
 from .scene import Scene, scene_from_result
-from .topview import save_topview
-from .view3d import DIV_ID, figure_3d
+
+DIV_ID = VIEW3D_DIV_ID
 
 REPORT_FILE = "report.html"
 TOPVIEW_FILE = "topview.png"
@@ -114,16 +114,12 @@ def plotly_js() -> str:
     return get_plotlyjs()
 
 
-def build_report_html(
-    result,
-    scene: Scene,
-    pictures: dict[str, Path],
-    snapshots: list[tuple[float, Path]],
-    params: VizParams,
-    movie: Path | None = None,
-) -> str:
+def view_3d_html(result, scene: Scene, params: VizParams) -> str:
+    """The interactive 3D view as an HTML fragment (its data as JSON, no plotly.js)."""
+    from .view3d import figure_3d
+
     fig = figure_3d(result, scene, params)
-    view = fig.to_html(
+    return fig.to_html(
         full_html=False,
         include_plotlyjs=False,
         div_id=DIV_ID,
@@ -132,6 +128,20 @@ def build_report_html(
         default_width="100%",
         config={"responsive": True, "displaylogo": False},
     )
+
+
+def build_report_html(
+    result,
+    scene: Scene,
+    pictures: dict[str, Path],
+    snapshots: list[tuple[float, Path]],
+    params: VizParams,
+    movie: Path | None = None,
+    view_html: str | None = None,
+) -> str:
+    """The page (module docstring); ``view_html``: the 3D view's ``view_html`` when it is
+    already made (``write_outputs`` draws it beside the PNGs)."""
+    view = view_html if view_html is not None else view_3d_html(result, scene, params)
     s = result.summary
     name = html.escape(result.scenario_name)
     headline = (
@@ -204,6 +214,45 @@ def build_report_html(
     return "\n".join(parts)
 
 
+# The pictures of write_outputs, drawn by picture_processes forked workers: the flight's
+# result, scene, parameters and folder are read from here by the children (set just before
+# the fork, so that nothing large is pickled: a job is its name).
+_JOB: tuple | None = None
+
+
+def _draw(job: tuple):
+    """One picture of the flight in _JOB: ("topview",), ("plot", name), ("snapshot", i) or
+    ("view3d",). Returns (job, path or HTML fragment)."""
+    import matplotlib.pyplot as plt
+
+    from .plots import save_plot, snapshot_figure, snapshot_name
+    from .topview import save_topview
+
+    result, scene, params, out = _JOB
+    kind = job[0]
+    if kind == "view3d":
+        return job, view_3d_html(result, scene, params)
+    if kind == "topview":
+        return job, save_topview(result, scene, out / TOPVIEW_FILE, params)
+    if kind == "plot":
+        return job, save_plot(job[1], result, scene, out, params)
+    snap = result.snapshots[job[1]]
+    fig = snapshot_figure(snap, params)
+    path = out / f"{snapshot_name(snap.t)}.png"
+    fig.savefig(path, dpi=params.dpi)
+    plt.close(fig)
+    return job, path
+
+
+def _draw_all(jobs: list[tuple], processes: int) -> dict:
+    """{job: result} of every job, on ``processes`` forked workers (here when 1, or where
+    fork is not available). The pictures do not depend on where they are drawn."""
+    if processes > 1 and len(jobs) > 1 and "fork" in mp.get_all_start_methods():
+        with mp.get_context("fork").Pool(min(processes, len(jobs))) as pool:
+            return dict(pool.imap_unordered(_draw, jobs))
+    return dict(_draw(j) for j in jobs)
+
+
 def write_outputs(
     result,
     out_dir,
@@ -214,22 +263,28 @@ def write_outputs(
 ) -> dict[str, Path]:
     """Every picture of one flight into ``out_dir``; returns {name: path}.
 
-    topview.png, <plot>.png (see plots.PLOTS), snapshot_<t>s.png per snapshot, report.html,
-    and flythrough.mp4 when ``movie``. The scene is rebuilt from the result when not given.
+    topview.png, <plot>.png (see params.PLOT_NAMES), snapshot_<t>s.png per snapshot, report.html,
+    and flythrough.mp4 when ``movie``. The scene is made from the result's own world when it
+    has one (a flight just flown), else rebuilt from its scenario. The pictures and the 3D
+    view are drawn by ``params.picture_processes`` processes at once (the page, then, here).
     """
+    global _JOB
     params = params or VizParams()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    scene = scene if scene is not None else scene_from_result(result)
-    pictures: dict[str, Path] = {"topview": save_topview(result, scene, out / TOPVIEW_FILE, params)}
-    pictures.update(save_plots(result, scene, out, params))
-    snaps = []
-    for snap in result.snapshots:
-        fig = snapshot_figure(snap, params)
-        path = out / f"{snapshot_name(snap.t)}.png"
-        fig.savefig(path, dpi=params.dpi)
-        plt.close(fig)
-        snaps.append((snap.t, path))
+    if scene is None:
+        scene = scene_from_result(result, world=getattr(result, "world", None))
+    # the costliest first, so that the workers finish together
+    jobs = [("view3d",), ("topview",)] + [("plot", name) for name in PLOT_NAMES]
+    jobs += [("snapshot", i) for i in range(len(result.snapshots))]
+    _JOB = (result, scene, params, out)
+    try:
+        done = _draw_all(jobs, int(params.picture_processes))
+    finally:
+        _JOB = None
+    pictures: dict[str, Path] = {"topview": done[("topview",)]}
+    pictures.update({name: done[("plot", name)] for name in PLOT_NAMES})
+    snaps = [(s.t, done[("snapshot", i)]) for i, s in enumerate(result.snapshots)]
     files = dict(pictures)
     files.update({path.stem: path for _, path in snaps})
     movie_path = None
@@ -238,7 +293,9 @@ def write_outputs(
 
         movie_path = write_movie(result, scene, out / MOVIE_FILE, params)
         files["movie"] = movie_path
-    page = build_report_html(result, scene, pictures, snaps, params, movie_path)
+    page = build_report_html(
+        result, scene, pictures, snaps, params, movie_path, view_html=done[("view3d",)]
+    )
     (out / REPORT_FILE).write_text(page, encoding="utf-8")
     files["report"] = out / REPORT_FILE
     return files

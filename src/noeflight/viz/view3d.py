@@ -21,12 +21,12 @@ import plotly.graph_objects as go
 
 from noeflight.units import DEG_TO_RAD
 
-from .params import DECISION_COLOURS, DECISION_KINDS, VizParams
+from .params import DECISION_COLOURS, DECISION_KINDS, VIEW3D_DIV_ID, VizParams
 from .scene import Mesh, Scene
 from .topview import terrain_grid
 from .track import interp_at, map_bounds
 
-DIV_ID = "noe-3d"
+DIV_ID = VIEW3D_DIV_ID
 PROXY_SIDES = 8  # low-poly crowns: an octagonal double cone
 POLE_MIN_DRAWN_RADIUS_M = 0.3  # real poles (0.15 m) would be invisible at map scale
 HOUSE_EAVE_FRACTION = 0.7  # eaves at this fraction of the ridge height (a pitched roof)

@@ -195,7 +195,8 @@ class World:
         self._packets: PacketScene | None = None
         self._build_mesh(terrain_spacing_m)
         self.ray_caster_fallback: str | None = None
-        self.ray_caster = self._load_caster(ray_caster)
+        self._caster_asked = ray_caster
+        self._caster_in_use: str | None = None  # the scene is built on first use
 
     # ------------------------------------------------------------------ scene
     def _build_mesh(self, spacing: float | None) -> None:
@@ -227,6 +228,18 @@ class World:
         self._tris = np.ascontiguousarray(np.concatenate(ts), dtype=np.int32)
         self.n_terrain_triangles = len(tris)
         self.n_triangles = len(self._tris)
+
+    @property
+    def ray_caster(self) -> str:
+        """The caster the sensor's rays go to ("packet" or "embreex"; its scene is built on
+        first use: a world built for a check or for the pictures never builds one)."""
+        if self._caster_in_use is None:
+            self._caster_in_use = self._load_caster(self._caster_asked)
+        return self._caster_in_use
+
+    def prepare_caster(self) -> str:
+        """Build the ray caster's scene now (the closed loop's set-up), not at the first ray."""
+        return self.ray_caster
 
     def _load_caster(self, name: str) -> str:
         """Build the scene of the caster ``name``; the packet caster falls back to embreex
@@ -267,6 +280,8 @@ class World:
             return self.ray_caster
         if caster not in RAY_CASTERS:
             raise ValueError(f"caster must be one of {RAY_CASTERS} (got {caster!r})")
+        if caster == "packet" and self._packets is None and self._caster_in_use is None:
+            self.prepare_caster()
         if caster == "packet" and self._packets is None:
             raise RuntimeError(
                 f"the packet caster is not loaded here ({self.ray_caster_fallback or 'not asked'})"
@@ -452,10 +467,17 @@ class World:
     def collided(self, p_W, R_WB, body) -> bool:
         return self.clearance(p_W, R_WB, body) <= 0.0
 
-    def close(self) -> None:
+    def stop_threads(self) -> None:
+        """Stop the threads the casts started (the pool's, the packet caster's); the next
+        cast starts them again."""
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        if self._packets is not None:
+            self._packets.stop_thread()
+
+    def close(self) -> None:
+        self.stop_threads()
         if self._packets is not None:
             self._packets.close()
             self._packets = None
