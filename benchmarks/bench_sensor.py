@@ -16,6 +16,7 @@ rays of the frame, split over the same number of threads.
 from __future__ import annotations
 
 import math
+import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -93,10 +94,49 @@ def median_us(samples) -> float:
     return float(np.median(samples)) * 1e6
 
 
+def packet_vs_embreex(world, scene, poses, prm) -> None:
+    """Issue 15: the packet caster (rtcIntersect16 from a compiled loop) against embreex
+    (rtcIntersect1 per ray) on the very rays of each frame, one core, pair by pair; and the
+    largest difference of their distances over every ray of every frame (goal <= 1e-4 m)."""
+    if getattr(world, "ray_caster", None) != "packet":
+        print(f"packet caster: not in use here ({getattr(world, 'ray_caster_fallback', '')})")
+        return
+    sensor = RangeSensor(prm, world, np.random.default_rng(1), threads=1)
+    tfar = np.float32(prm.max_range_m)
+    ratios, t_pk, t_em, worst, rays = [], [], [], 0.0, 0
+    for p_W, R in poses:
+        sensor.scan(p_W, R)
+        o = np.ascontiguousarray(sensor._origins)
+        d = np.ascontiguousarray(sensor._dirs_W)
+        for _ in range(REPEAT):
+            ref = np.full(len(o), tfar, dtype=np.float32)
+            t0 = time.perf_counter()
+            scene.run(o, d, dists=ref, query="DISTANCE")
+            t1 = time.perf_counter()
+            got = world.cast_rays(o, d, max_range_m=prm.max_range_m, caster="packet")
+            t2 = time.perf_counter()
+            t_em.append(t1 - t0)
+            t_pk.append(t2 - t1)
+            ratios.append((t1 - t0) / (t2 - t1))
+        ref[ref >= tfar] = np.inf
+        hit = np.isfinite(ref)
+        if not np.array_equal(hit, np.isfinite(got)):
+            raise SystemExit("packet caster: a ray hits with one caster and not the other")
+        worst = max(worst, float(np.max(np.abs(got[hit].astype(float) - ref[hit]), initial=0)))
+        rays += len(o)
+    print(
+        f"packet caster, one core: {median_us(t_pk):6.0f} us a frame against embreex "
+        f"{median_us(t_em):6.0f} us on the same rays: {np.median(ratios):.2f}x faster "
+        f"(median of pairs; goal >= 3x); largest difference {worst:.2e} m over {rays} rays "
+        f"(goal <= 1e-4 m)"
+    )
+
+
 def main() -> None:
     rng = np.random.default_rng(SEED)
     world, scene, ground, prior, desc = build_scene(rng)
     print(f"scene: {desc}")
+    print(f"load average: {os.getloadavg()[0]:.2f} (2 cores; above 1 the machine is shared)")
     prm = SensorParams()
     tfar = np.float32(prm.max_range_m)  # the sensor's query: first hit within max range
     poses = []
@@ -165,6 +205,8 @@ def main() -> None:
         )
         if pool is not None:
             pool.shutdown()
+
+    packet_vs_embreex(world, scene, poses, prm)
 
     # One database shift (copy of the overlap + the prior on the new strips), per direction.
     db = InertialDatabase(prior, (50.0, 50.0))
