@@ -1,7 +1,9 @@
 """The true world: terrain, coarse prior, obstacles and the Embree scene (Sec. III).
 
 The paper renders polygons with graphics hardware and reads the depth buffer (Sec. III.B);
-here the same polygons go to Embree (``embreex``), built once per world. Clearance and
+here the same polygons go to Embree, cast in packets by ``noeflight.world.embree_packets``
+(``sensor.ray_caster = "packet"``, the default) or ray by ray by ``embreex`` (the reference
+and the fallback); the caster's scene is built once per world, at its first use. Clearance and
 collision use the exact analytic shapes instead (:mod:`noeflight.world.clearance`).
 
 Coordinates: W is north-east-down (z down); every height answered here is up (-z).
