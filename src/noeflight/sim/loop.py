@@ -11,12 +11,13 @@ Randomness: the world draws from ``SeedSequence(seed)`` (so a saved scenario reb
 same world for the report); the sensor noise from an independent stream of the same seed.
 
 Speed (``benchmarks/bench_loop.py`` prints where the time goes): per 0.1 s of fig6 flight
-the range image costs ~1.4-2.2 ms (Embree, 16384 rays; shared between ``sensor_threads``),
+the range image costs ~0.7-1.2 ms (Embree packets, 16384 rays: ``world.embree_packets``),
 the guidance cycle ~0.85 ms, two log rows ~0.24 ms (the clearance query, against the
 terrain mostly), ten autopilot + plant ticks ~0.14 ms. ``summary["timing_s"]`` holds the
 totals per stage (and ``setup``: world, trim, components). The sensor pipeline (scenario
 ``sim.sensor_pipeline``, on by default) casts each frame on a helper thread while the rest
 runs and fuses it one sensor period later: a named one-frame latency (0.1 s), deterministic.
+With the packet caster that helper is the caster's own thread, which never takes the GIL.
 """
 
 from __future__ import annotations
@@ -186,6 +187,8 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
         np.random.SeedSequence(scenario.seed, spawn_key=(SENSOR_STREAM_KEY,))
     )
     sensor = RangeSensor(sp, world, sensor_rng, threads=sensor_threads)
+    if hasattr(world, "prepare_caster"):
+        world.prepare_caster()  # the ray caster's scene, built here rather than in frame 0
     database = InertialDatabase(
         world.prior.height, (n0, e0), prior_posting_m=getattr(world.prior, "dn", None)
     )
@@ -460,6 +463,8 @@ class _FlightLoop:
             T["judge"] += perf() - t1
         if pending is not None:
             pending.finish()  # never leave a helper casting into the sensor's buffers
+        if hasattr(s.world, "stop_threads"):
+            s.world.stop_threads()  # no idle caster thread outlives the flight
         if in_near and near_t0 > 0.0:
             events.append(Event(k * dt, "near_miss", _near_detail(near_t0, k * dt, near_min)))
         self.near_misses = near_misses
@@ -578,6 +583,7 @@ class _FlightLoop:
             events=events,
             summary=summary,
             snapshots=snapshots,
+            world=s.world,
         )
 
 
