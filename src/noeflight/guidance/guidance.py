@@ -117,6 +117,7 @@ class _GuidanceBase:
             self.params.far_off_route_m,
             s_min=self._progress_m,
             window_m=self.params.progress_window_m,
+            from_position=self.params.reference_from == "position",
         )
         self._progress_m = max(self._progress_m, ref.progress_m)
         return ref

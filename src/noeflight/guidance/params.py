@@ -27,6 +27,11 @@ class GuidanceParams:
     # 15 -> 3 hover-turns, the U dead end gone around without a hover-turn.
     reference_lookahead_s: float = 6.0
     far_off_route_m: float = 25.0  # beyond this the reference point leads back to the route
+    # Where the look-ahead distance is measured from. "route" (as built): along the route, from
+    # the helicopter's closest point on it. "position" (the paper read literally: "computed on
+    # the nominal trajectory at a certain distance away from the helicopter"): the route point
+    # that far from the helicopter itself (reference_point.point_at_distance).
+    reference_from: str = "route"
     # The helicopter's closest route point is searched this far ahead of the last progress:
     # more than it can advance along the route in a cycle or two after a detour (~1 m per
     # cycle at 15 kt), so that a later leg passing close by (a hairpin) is not taken for it.
@@ -86,6 +91,12 @@ class GuidanceParams:
     # switches to contour flight: "prefer contour flight in difficult spots over tenacious
     # search for open paths as in the maze problem" (path_selection.py).
     max_hover_turns: int = 1
+    # Interpretation, named (path_selection.py): once in contour flight, stay in it until the
+    # direct path to the reference point is clear again. False: the paper's Fig. 3 read
+    # literally, every cycle from the top ("If there is still no clear path when the vehicle is
+    # pointing directly at the reference point, it simply commands a path directly to the
+    # reference point"): a lateral path found while climbing over is taken.
+    contour_latch: bool = True
     # The turning point lies this far past the point where the path is tangent to the
     # half-width-plus-margin circle about the obstacle edge: it keeps the segment (and
     # Eq. (1)'s direction) defined as the helicopter reaches the edge; short (about one rotor

@@ -363,7 +363,8 @@ def select_path(
     # for open paths as in the maze problem." (Searching on while climbing over a wood found
     # short-lived gaps between its crowns and wove down into them, hover-turning among them.)
     if (
-        previous is not None
+        params.contour_latch
+        and previous is not None
         and previous.mode == "contour"
         and not _blocked_by_unknown_only(rmap, ref_bearing, dist, w)
     ):

@@ -110,6 +110,35 @@ def project_on_route(
     return float(s_cum[k] + t[k] * seg_len[k]), q[k], float(dist[k])
 
 
+def point_at_distance(
+    route_w: np.ndarray, s_cum: np.ndarray, p_ne, s_from: float, distance_m: float
+) -> np.ndarray:
+    """The first route point beyond arc length ``s_from`` that lies ``distance_m`` from
+    ``p_ne`` (the literal reading of "on the nominal trajectory at a certain distance away from
+    the helicopter"); the last waypoint when the route ends nearer than that."""
+    p = np.asarray(p_ne, dtype=float)[:2]
+    if len(route_w) == 1:
+        return route_w[0].copy()
+    r2 = distance_m * distance_m
+    for k in range(len(route_w) - 1):
+        if s_cum[k + 1] <= s_from:
+            continue
+        a, d = route_w[k], route_w[k + 1] - route_w[k]
+        seg = float(s_cum[k + 1] - s_cum[k])
+        t0 = max(0.0, (s_from - float(s_cum[k])) / seg)
+        q = a - p  # |q + t d|^2 = r^2: the larger root is where the leg leaves the circle
+        dd = float(d @ d)
+        b = float(q @ d)
+        c = float(q @ q) - r2
+        disc = b * b - dd * c
+        if disc < 0.0:
+            continue  # the leg passes wholly outside the circle
+        t = (-b + math.sqrt(disc)) / dd
+        if t0 <= t <= 1.0:
+            return a + t * d
+    return route_w[-1].copy()
+
+
 def reference_point(
     route,
     p_ne,
@@ -117,13 +146,20 @@ def reference_point(
     far_off_route_m: float,
     s_min: float = 0.0,
     window_m: float = math.inf,
+    from_position: bool = False,
 ) -> ReferencePoint:
     """The reference point for a helicopter at ``p_ne`` (see the module docstring).
 
     The helicopter's closest point is searched on the route between arc lengths ``s_min`` and
     ``s_min + window_m`` (the guidance passes its last progress and
     ``GuidanceParams.progress_window_m``). ``route`` may be a ``PreparedRoute`` (built once:
-    the guidance's, as rebuilding the arrays cost a third of this call)."""
+    the guidance's, as rebuilding the arrays cost a third of this call).
+
+    ``from_position`` (``GuidanceParams.reference_from = "position"``): the on-route point is
+    the one ``lookahead_m`` away from the helicopter itself (``point_at_distance``), the
+    paper's words read literally, instead of ``lookahead_m`` of arc length past the
+    helicopter's closest route point. The two agree on a straight leg with the helicopter on
+    it; off the route the literal point is nearer along the route, round a corner further."""
     if isinstance(route, PreparedRoute):
         w, s_cum = route.waypoints_ne, route.s_cum_m
     else:
@@ -131,7 +167,10 @@ def reference_point(
         s_cum = route_arc_lengths(w)
     p = np.asarray(p_ne, dtype=float)[:2]
     s, _, dist = project_on_route(w, s_cum, p, s_min, s_min + window_m)
-    on_route = point_at(w, s_cum, s + lookahead_m)
+    if from_position and dist < lookahead_m:
+        on_route = point_at_distance(w, s_cum, p, s, lookahead_m)
+    else:
+        on_route = point_at(w, s_cum, s + lookahead_m)
     if dist <= far_off_route_m:
         return ReferencePoint((float(on_route[0]), float(on_route[1])), s, dist, False)
     # Too far off: between the helicopter and the route, leading back to it.

@@ -48,7 +48,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from noeflight.control.params import AutopilotParams
 from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
-from noeflight.sensing.params import RAY_CASTERS, SensorParams
+from noeflight.sensing.params import RAY_CASTERS, DatabaseParams, SensorParams
 from noeflight.units import ft_to_m, kt_to_mps
 
 # ---------------------------------------------------------------------------------------------
@@ -644,6 +644,17 @@ SENSOR_CHECKS: dict[str, dict[str, Any]] = {
     "noise_m": {"ge": 0, "le": 100},
     "look_down_deg": {"gt": -90, "lt": 90},
 }
+# The inertial database keeps the paper's structure (an odd number of square subgrids, 2 m
+# cells in the paper): a window of at most 1500 cells a side (2.25 M cells, ~45 MB with its
+# layers), subgrids a shift step of 20-500 m.
+DATABASE_CHECKS: dict[str, dict[str, Any]] = {
+    "subgrids": {"ge": 3, "le": 15},
+    "subgrid_m": {"ge": 20, "le": 500},
+    "cell_m": {"ge": 0.5, "le": 10},
+    "carve_back_m": {"ge": 0, "le": 1000},
+    "carve_stride": {"ge": 1, "le": 64},
+}
+DATABASE_MAX_CELLS_PER_SIDE = 1500
 GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "reference_lookahead_s": {"gt": 0, "le": 60},
     "far_off_route_m": {"gt": 0, "le": 1000},
@@ -688,6 +699,7 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
 }
 # Fields whose value must be one of a fixed set of names.
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("guidance", "reference_from"): ("route", "position"),
     ("guidance", "law"): KNOWN_LAWS,
     ("sensor", "ray_caster"): RAY_CASTERS,
 }
@@ -757,8 +769,33 @@ def _autopilot_consistent(self: Any) -> Any:
     return self
 
 
+def _database_consistent(self: Any) -> Any:
+    problems = _Problems()
+    if self.subgrids % 2 == 0:
+        why = f"must be odd, so that one subgrid is the centre (got {self.subgrids})"
+        problems.add(("subgrids",), why, self.subgrids)
+    per_side = self.subgrids * self.subgrid_m / self.cell_m
+    if per_side > DATABASE_MAX_CELLS_PER_SIDE:
+        problems.add(
+            ("cell_m",),
+            f"{self.subgrids} x {self.subgrid_m:g} m in {self.cell_m:g} m cells is "
+            f"{per_side:.0f} cells a side, more than {DATABASE_MAX_CELLS_PER_SIDE}",
+            self.cell_m,
+        )
+    if abs(self.subgrid_m / self.cell_m - round(self.subgrid_m / self.cell_m)) > 1e-9:
+        problems.add(("cell_m",), f"must divide subgrid_m = {self.subgrid_m:g}", self.cell_m)
+    problems.raise_if_any("Database")
+    return self
+
+
 SensorTable = table_model("sensor", SensorParams, SENSOR_CHECKS)
 GuidanceTable = table_model("guidance", GuidanceParams, GUIDANCE_CHECKS)
+DatabaseTable = table_model(
+    "database",
+    DatabaseParams,
+    DATABASE_CHECKS,
+    validators={"_consistent": model_validator(mode="after")(_database_consistent)},
+)
 AutopilotTable = table_model(
     "autopilot",
     AutopilotParams,
@@ -826,6 +863,7 @@ class Scenario(_Model):
     variation: Variation | None = None
     gate: tuple[Gate, ...] = ()
     sensor: SensorTable = SensorTable()  # type: ignore[valid-type]
+    database: DatabaseTable = DatabaseTable()  # type: ignore[valid-type]
     guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
     autopilot: AutopilotTable = AutopilotTable()  # type: ignore[valid-type]
     vehicle: Vehicle = Vehicle()
@@ -876,6 +914,25 @@ class Scenario(_Model):
         return self
 
     @model_validator(mode="after")
+    def _database_holds_the_range_map(self) -> Scenario:
+        # the helicopter stays in the centre subgrid, up to half a subgrid off the window's
+        # centre; the range map reaches range_map_max_m beyond it
+        problems = _Problems()
+        db = self.database
+        half = db.subgrids * db.subgrid_m / 2.0
+        need = self.guidance.range_map_max_m + db.subgrid_m / 2.0
+        if half < need:
+            problems.add(
+                ("database", "subgrids"),
+                f"a window of {2 * half:g} m does not hold guidance.range_map_max_m = "
+                f"{self.guidance.range_map_max_m:g} m from anywhere in its centre subgrid "
+                f"(needs a half-size of {need:g} m)",
+                db.subgrids,
+            )
+        problems.raise_if_any("Scenario")
+        return self
+
+    @model_validator(mode="after")
     def _gate_names_unique(self) -> Scenario:
         problems = _Problems()
         seen: set[str] = set()
@@ -914,6 +971,9 @@ class Scenario(_Model):
 
     def sensor_params(self) -> SensorParams:
         return SensorParams(**self.sensor.model_dump())
+
+    def database_params(self) -> DatabaseParams:
+        return DatabaseParams(**self.database.model_dump())
 
     def guidance_params(self) -> GuidanceParams:
         return GuidanceParams(**self.guidance.model_dump())

@@ -190,7 +190,10 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
     if hasattr(world, "prepare_caster"):
         world.prepare_caster()  # the ray caster's scene, built here rather than in frame 0
     database = InertialDatabase(
-        world.prior.height, (n0, e0), prior_posting_m=getattr(world.prior, "dn", None)
+        world.prior.height,
+        (n0, e0),
+        params=scenario.database_params(),
+        prior_posting_m=getattr(world.prior, "dn", None),
     )
     guidance = make_guidance(
         gp, body, scenario.route.waypoints, scenario.flight.speed_mps, scenario.flight.clearance_m
