@@ -13,11 +13,14 @@ last altitude command, last mode).
 
 Events: a change of mode emits one event of that mode's kind; entering hover-turn also emits
 ``pilot_alert`` (Sec. II: the automatic system alerts the pilot "of potential blockage"; the
-flight carries on automatically).
+flight carries on automatically). With a pilot (the scenario's ``[pilot]`` table,
+``PilotGate``), the switch to contour flight waits for the pilot's answer: ``pilot_response``
+(approve or decline) or ``pilot_timeout`` (no answer).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -29,19 +32,29 @@ from noeflight.guidance.altitude_profile import (
     altitude_command,
     terrain_along_path,
 )
-from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
+from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams, PilotParams
 from noeflight.guidance.path_selection import (
     PathSelector,
     Selection,
     corridor_free_length,
     corridor_is_clear,
+    select_path,
 )
 from noeflight.guidance.range_map import RangeMap, compute_range_map
 from noeflight.guidance.reference_point import PreparedRoute, ReferencePoint, reference_point
 from noeflight.guidance.safe_speed import climb_limited_speed, descent_limited_speed, safe_speed
 from noeflight.vehicle.geometry import BodyShape
 
-EVENT_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour", "pilot_alert")
+EVENT_KINDS = (
+    "direct",
+    "turn_left",
+    "turn_right",
+    "hover_turn",
+    "contour",
+    "pilot_alert",
+    "pilot_response",
+    "pilot_timeout",
+)
 
 
 @dataclass(frozen=True)
@@ -210,14 +223,80 @@ class _GuidanceBase:
         return tuple(events)
 
 
+class PilotGate:
+    """The pilot of the paper's Sec. II.A (``PilotParams``), headless and scripted.
+
+    "For the case where a pilot is available, it would be preferable ... to have the automatic
+    system alert the pilot during the hover-turn of potential blockage and wait for the pilot's
+    response before assuming contour flight." The alert is the hover-turn's ``pilot_alert``
+    (or, when Fig. 3 switches to contour flight without a hover-turn, the hover the gate then
+    commands). The clock is the guidance's own (one cycle per update), so the answer comes at
+    the same cycle in every run. Until the answer, the switch to contour flight is replaced by
+    a hover pointing at the reference point. "approve": contour flight. "decline": the hover is
+    kept and the search repeated with the sector widened (a lateral path found is taken).
+    "none": after ``timeout_s`` the pilot is taken to be incapacitated ("a lack of response
+    ... construed as the pilot being incapacitated, in which case fully automatic flight
+    becomes necessary"): contour flight. The blockage, and with it the answer, ends when the
+    direct path is clear again."""
+
+    def __init__(self, params: PilotParams, dt_s: float) -> None:
+        self.params = params
+        self.dt_s = float(dt_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self._t = 0.0
+        self.alert_t: float | None = None
+        self.answer: str | None = None  # "approve" | "decline" | "timeout"
+
+    def _poll(self) -> tuple[tuple[str, str], ...]:
+        if self.alert_t is None or self.answer is not None:
+            return ()
+        waited = self._t - self.alert_t + 1e-9
+        P = self.params
+        if P.response in ("approve", "decline") and waited >= P.delay_s:
+            self.answer = P.response
+            return (("pilot_response", f"{P.response} after {P.delay_s:g} s"),)
+        if P.response == "none" and waited >= P.timeout_s:
+            self.answer = "timeout"
+            return (("pilot_timeout", f"no response in {P.timeout_s:g} s: contour flight"),)
+        return ()
+
+    def gate(
+        self, sel: Selection, p_ne: tuple[float, float], search
+    ) -> tuple[Selection, tuple[tuple[str, str], ...]]:
+        """This cycle's selection after the pilot, and the pilot's events. ``p_ne``: where
+        the helicopter is (a gated switch hovers there); ``search()``: the declined search
+        with the widened sector (a ``Selection``)."""
+        self._t += self.dt_s
+        if sel.mode == "direct":
+            self.alert_t, self.answer = None, None
+            return sel, ()
+        if sel.mode == "hover_turn" and self.alert_t is None:
+            self.alert_t = self._t
+        if sel.mode == "contour" and self.alert_t is None:
+            self.alert_t = self._t  # no hover-turn came first: this hover is the alert
+        events = self._poll()
+        if sel.mode != "contour" or self.answer in ("approve", "timeout"):
+            return sel, events
+        if self.answer == "decline":
+            wide = search()
+            if wide.mode in ("turn_left", "turn_right"):
+                return wide, events
+        return Selection("hover_turn", (float(p_ne[0]), float(p_ne[1])), sel.bearing_rad), events
+
+
 class Guidance(_GuidanceBase):
     """Law "paper": Sec. II.A's four modules and the safe speed of Sec. II.B."""
+
+    pilot: PilotParams | None = None  # the scenario's [pilot] (make_guidance); None: no pilot
 
     def reset(self) -> None:
         super().reset()
         if not hasattr(self, "_selector"):
             self._selector = PathSelector(self.params, self.half_width_m)
         self._selector.reset()
+        self._pilot = None if self.pilot is None else PilotGate(self.pilot, self.dt_s)
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         P = self.params
@@ -227,6 +306,20 @@ class Guidance(_GuidanceBase):
         rmap = compute_range_map(database, p_ne, psi_rad, P)
         # 3. 2D path selection (Fig. 3)
         sel = self._selector.update(rmap, p_ne, ref.point_ne, psi_rad, chi)
+        pilot_events: tuple[tuple[str, str], ...] = ()
+        if self._pilot is not None:
+            wide = dataclasses.replace(
+                P,
+                max_deviation_deg=self.pilot.decline_deviation_deg,
+                search_envelope_deg=180.0,
+            )
+
+            def search() -> Selection:
+                return select_path(rmap, p_ne, ref.point_ne, psi_rad, chi, None,
+                                   self.half_width_m, wide, hover_turn_allowed=False)  # fmt: skip
+
+            alerted = self._pilot.alert_t is not None  # this blockage's alert already given
+            sel, pilot_events = self._pilot.gate(sel, p_ne, search)
         w = self.half_width_m + P.safety_margin_m
         # Safe speed (Sec. II.B): the room ahead along the path, beyond its end.
         if sel.mode == "hover_turn":
@@ -254,6 +347,12 @@ class Guidance(_GuidanceBase):
             f"end ({sel.end_ne[0]:.1f}, {sel.end_ne[1]:.1f})"
         )
         events = self._mode_events(sel.mode, detail)
+        if self._pilot is not None:
+            # the pilot hears of a blockage once (a hover-turn left and re-entered, or the
+            # gate's hover, is the same blockage), and answers before the mode it allows
+            if alerted:
+                events = tuple(e for e in events if e[0] != "pilot_alert")
+            events = pilot_events + events
         return GuidanceOutput(
             command=cmd,
             mode=sel.mode,
@@ -300,12 +399,21 @@ class ContourOnlyGuidance(_GuidanceBase):
 
 
 def make_guidance(
-    params: GuidanceParams, body: BodyShape, route, speed_mps: float, clearance_m: float
+    params: GuidanceParams,
+    body: BodyShape,
+    route,
+    speed_mps: float,
+    clearance_m: float,
+    pilot: PilotParams | None = None,
 ) -> _GuidanceBase:
     """The guidance for ``params.law``: "paper" -> ``Guidance``, "contour-only" ->
     ``ContourOnlyGuidance``, "vfh" -> ``noeflight.guidance.vfh.VfhGuidance`` (the baseline)."""
     if params.law == "paper":
-        return Guidance(params, body, route, speed_mps, clearance_m)
+        g = Guidance(params, body, route, speed_mps, clearance_m)
+        if pilot is not None:  # the pilot answers the paper law's alerts (PilotGate)
+            g.pilot = pilot
+            g.reset()
+        return g
     if params.law == "contour-only":
         return ContourOnlyGuidance(params, body, route, speed_mps, clearance_m)
     if params.law == "vfh":

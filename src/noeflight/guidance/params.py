@@ -188,3 +188,26 @@ class GuidanceParams:
     clear_ahead_speed_mps: float = 1.5
     descent_tolerance_m: float = 3.0
     descent_min_speed_mps: float = 2.0
+
+
+# The pilot's answers to an alert (PilotParams.response).
+PILOT_RESPONSES = ("none", "approve", "decline")
+
+
+@dataclass(frozen=True)
+class PilotParams:
+    """The pilot the paper mentions (Sec. II.A; the scenario's ``[pilot]`` table; guidance.py,
+    ``PilotGate``): "it would be preferable ... to have the automatic system alert the pilot
+    during the hover-turn of potential blockage and wait for the pilot's response before
+    assuming contour flight", and "a lack of response from the pilot may have to be construed
+    as the pilot being incapacitated, in which case fully automatic flight becomes necessary".
+    Without a ``[pilot]`` table there is no pilot: Fig. 3 switches to contour flight at once."""
+
+    # "approve": contour flight delay_s after the alert; "decline": the helicopter keeps the
+    # hover and searches again with the sector widened to decline_deviation_deg (a path found
+    # is taken; none: it waits in the hover); "none": no answer, contour flight timeout_s after
+    # the alert (the pilot incapacitated).
+    response: str = "none"
+    delay_s: float = 5.0
+    timeout_s: float = 20.0
+    decline_deviation_deg: float = 180.0

@@ -47,7 +47,7 @@ from pydantic import (
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from noeflight.control.params import AutopilotParams
-from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
+from noeflight.guidance.params import KNOWN_LAWS, PILOT_RESPONSES, GuidanceParams, PilotParams
 from noeflight.sensing.params import RAY_CASTERS, DatabaseParams, SensorParams
 from noeflight.units import ft_to_m, kt_to_mps
 
@@ -655,6 +655,9 @@ DATABASE_CHECKS: dict[str, dict[str, Any]] = {
     "carve_stride": {"ge": 1, "le": 64},
 }
 DATABASE_MAX_CELLS_PER_SIDE = 1500
+PILOT_CHECKS: dict[str, dict[str, Any]] = {
+    "decline_deviation_deg": {"gt": 0, "le": 180},
+}
 GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "reference_lookahead_s": {"gt": 0, "le": 60},
     "far_off_route_m": {"gt": 0, "le": 1000},
@@ -699,6 +702,7 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
 }
 # Fields whose value must be one of a fixed set of names.
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("pilot", "response"): PILOT_RESPONSES,
     ("guidance", "reference_from"): ("route", "position"),
     ("guidance", "law"): KNOWN_LAWS,
     ("sensor", "ray_caster"): RAY_CASTERS,
@@ -790,6 +794,7 @@ def _database_consistent(self: Any) -> Any:
 
 SensorTable = table_model("sensor", SensorParams, SENSOR_CHECKS)
 GuidanceTable = table_model("guidance", GuidanceParams, GUIDANCE_CHECKS)
+PilotTable = table_model("pilot", PilotParams, PILOT_CHECKS)
 DatabaseTable = table_model(
     "database",
     DatabaseParams,
@@ -864,6 +869,7 @@ class Scenario(_Model):
     gate: tuple[Gate, ...] = ()
     sensor: SensorTable = SensorTable()  # type: ignore[valid-type]
     database: DatabaseTable = DatabaseTable()  # type: ignore[valid-type]
+    pilot: PilotTable | None = None  # type: ignore[valid-type]  # None: no pilot
     guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
     autopilot: AutopilotTable = AutopilotTable()  # type: ignore[valid-type]
     vehicle: Vehicle = Vehicle()
@@ -971,6 +977,9 @@ class Scenario(_Model):
 
     def sensor_params(self) -> SensorParams:
         return SensorParams(**self.sensor.model_dump())
+
+    def pilot_params(self) -> PilotParams | None:
+        return None if self.pilot is None else PilotParams(**self.pilot.model_dump())
 
     def database_params(self) -> DatabaseParams:
         return DatabaseParams(**self.database.model_dump())

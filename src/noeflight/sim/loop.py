@@ -196,7 +196,12 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
         prior_posting_m=getattr(world.prior, "dn", None),
     )
     guidance = make_guidance(
-        gp, body, scenario.route.waypoints, scenario.flight.speed_mps, scenario.flight.clearance_m
+        gp,
+        body,
+        scenario.route.waypoints,
+        scenario.flight.speed_mps,
+        scenario.flight.clearance_m,
+        pilot=scenario.pilot_params(),
     )
     safety = None
     if gp.safety_layer:
