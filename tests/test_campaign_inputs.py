@@ -154,3 +154,43 @@ def test_a_categorical_sweep_is_plotted_as_points_not_a_line(tmp_path):
     ticks = [t.get_text() for t in captured["fig"].axes[1].get_xticklabels()]
     assert ticks == [g.values[0][1] for g in res.marginals["guidance.law"]]
     assert sorted(ticks) == ["contour-only", "paper", "vfh"]
+
+
+def test_a_spec_set_table_fixes_keys_for_every_case(tmp_path):
+    from noeflight.campaign.spec import load_spec
+
+    p = tmp_path / "s.toml"
+    p.write_text(
+        'base = "fig7"\nflights_per_case = 2\n[set]\n"variation.size_scale" = [0.85, 1.15]\n'
+        '"variation.object_shift_m" = 5.0\n[sweep]\n"guidance.law" = ["paper", "vfh"]\n'
+    )
+    cases = load_spec(p).cases()
+    assert [c.overrides for c in cases] == [
+        (
+            "variation.size_scale=[0.85, 1.15]",
+            "variation.object_shift_m=5.0",
+            'guidance.law="paper"',
+        ),
+        ("variation.size_scale=[0.85, 1.15]", "variation.object_shift_m=5.0", 'guidance.law="vfh"'),
+    ]
+    assert [c.values for c in cases] == [(("guidance.law", "paper"),), (("guidance.law", "vfh"),)]
+
+
+@pytest.mark.parametrize(
+    ("table", "words"),
+    [
+        ('[set]\n"guidance.law" = "paper"\n[sweep]\n"guidance.law" = ["vfh"]\n', "is swept too"),
+        ('[set]\n"seed" = 3\n', "cannot be set here"),
+        ('[set]\n"flight.speed_kt" = {a = 1}\n', "must be a number"),
+        ("set = 3\n", "set: must be a table"),
+    ],
+)
+def test_a_bad_set_table_is_refused_in_one_line(tmp_path, table, words):
+    from noeflight.campaign.spec import load_spec
+    from noeflight.scenario import ScenarioError
+
+    p = tmp_path / "s.toml"
+    p.write_text('base = "fig7"\n' + table)
+    with pytest.raises(ScenarioError) as e:
+        load_spec(p)
+    assert any(words in line and line.startswith("s.toml: ") for line in e.value.problems)

@@ -8,7 +8,7 @@ import pytest
 
 from noeflight.campaign.spec import load_spec
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples" / "campaigns").glob("*.toml"))
+EXAMPLES = sorted((Path(__file__).parent.parent / "examples" / "campaigns").rglob("*.toml"))
 
 
 def test_there_are_examples():
@@ -19,5 +19,5 @@ def test_there_are_examples():
 def test_example_campaign_loads_every_case(path):
     spec = load_spec(path)
     cases = spec.cases()
-    assert len(cases) >= 3
+    assert cases  # at least one (a literal-reading spec is one case over its seeds)
     assert len({tuple(c.values) for c in cases}) == len(cases)  # distinct combinations

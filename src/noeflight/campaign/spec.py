@@ -27,7 +27,7 @@ from noeflight.scenario.errors import ScenarioError
 
 # A key in the --set syntax: dotted names, each optionally indexed, e.g. region[0].count.
 _SET_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
-_KNOWN_KEYS = ("name", "description", "base", "files", "flights_per_case", "sweep")
+_KNOWN_KEYS = ("name", "description", "base", "files", "flights_per_case", "sweep", "set")
 DEFAULT_FLIGHTS_PER_CASE = 1  # a spec without flights_per_case flies each case once
 # Bounds (issue 10), checked before anything is planned: a campaign is flown on a few machines
 # in hours to days (a flight takes seconds to a minute), and its plan and rows live in memory.
@@ -43,6 +43,9 @@ def format_override(key: str, value: object) -> str:
     ``parse_value``); strings are quoted (``guidance.law="paper"``) so that a string such as
     ``"10"`` stays a string.
     """
+    if isinstance(value, list | tuple):
+        inner = (format_override("", v)[1:] for v in value)
+        return f"{key}=[{', '.join(inner)}]"
     if isinstance(value, bool):
         text = "true" if value else "false"
     elif isinstance(value, int):
@@ -66,10 +69,12 @@ class Case:
     index: int
     source: str
     values: tuple[tuple[str, object], ...]
+    fixed: tuple[tuple[str, object], ...] = ()  # the spec's [set]: every case, before the sweep
 
     @property
     def overrides(self) -> tuple[str, ...]:
-        return tuple(format_override(k, v) for k, v in self.values if k != FILE_KEY)
+        fixed = tuple(format_override(k, v) for k, v in self.fixed)
+        return fixed + tuple(format_override(k, v) for k, v in self.values if k != FILE_KEY)
 
     @property
     def label(self) -> str:
@@ -89,6 +94,7 @@ class CampaignSpec:
     uses_files: bool
     flights_per_case: int
     sweep: tuple[tuple[str, tuple[object, ...]], ...]
+    fixed: tuple[tuple[str, object], ...] = ()  # [set]: KEY = value for every case
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -105,7 +111,7 @@ class CampaignSpec:
                 values = tuple(zip(keys, combo, strict=True))
                 if self.uses_files:
                     values = ((FILE_KEY, label),) + values
-                out.append(Case(len(out), src, values))
+                out.append(Case(len(out), src, values, self.fixed))
         return out
 
 
@@ -238,6 +244,24 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
             seen.append(v)
         sweep.append((key, tuple(vals)))
 
+    fixed: list[tuple[str, object]] = []
+    raw_set = raw.get("set", {})
+    if not isinstance(raw_set, dict):
+        problems.append(f"{fname}: set: must be a table of KEY = value")
+        raw_set = {}
+    for key, val in raw_set.items():
+        where = f"{fname}: set.{json.dumps(key)}"
+        if not _SET_KEY.match(key):
+            problems.append(f"{where}: not a key in the --set syntax (like region[0].count)")
+        elif key == FILE_KEY or key in ("seed", "name"):
+            problems.append(f"{where}: cannot be set here (seeds come from flights_per_case)")
+        elif key in raw_sweep:
+            problems.append(f"{where}: is swept too; give it in one place")
+        elif not (_scalar_ok(val) or (isinstance(val, list) and val and all(map(_scalar_ok, val)))):
+            problems.append(f"{where}: must be a number, a string, a boolean or a list of them")
+        else:
+            fixed.append((key, val))
+
     n_cases = max(1, len(sources)) * math.prod(len(v) for _, v in sweep)
     if not problems and n_cases * n > MAX_FLIGHTS:
         sizes = " x ".join(str(len(v)) for _, v in sweep) or "1"
@@ -258,4 +282,5 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
         uses_files=uses_files,
         flights_per_case=n,
         sweep=tuple(sweep),
+        fixed=tuple(fixed),
     )
