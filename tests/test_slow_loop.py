@@ -102,3 +102,34 @@ def test_path_feeder_progress_rate_limit():
     assert f.s_m == pytest.approx(0.3)
     f.update(np.array([50.0, 0.0, -10.0]), np.array([5.0, 0.0, 0.0]))
     assert f.s_m == pytest.approx(0.6)
+
+
+def test_the_descent_eq_4_asks_for_is_one_the_envelope_can_stop():
+    # 7 m above the command (z down: r_zd - p_z = 7), already descending at 4 m/s, the command
+    # itself level (gamma 0). Eq. (4): a_zd = 1.0 * 7 + 2.0 * (0 - 4) - g = -1 - g (accelerating
+    # down, net 1 m/s^2 up-thrust short of g). The stoppable descent from 7 m with half of
+    # A_max - g = 2.69 m/s^2: sqrt(2 * 0.5 * 2.69 * 7) = 4.34 m/s, capped at 3 m/s in all: the
+    # reference rate is 3 m/s, so a_zd = 2.0 * (3 - 4) - g (decelerating the descent).
+    p = AutopilotParams()
+    g = 9.80665
+    cmd = PathCommand(end_ne=(100.0, 0.0), speed_mps=5.0, gamma_rad=0.0, r_zd_m=-5.0)
+    out = slow_loop(cmd, np.array([0.0, 0.0, -12.0]), np.array([5.0, 0.0, 4.0]), p, g)
+    assert out.a_d_W[2] == pytest.approx(2.0 * (3.0 - 4.0) - g)
+    # 1 m above and level: sqrt(2.69) = 1.64 m/s; Eq. (4) asks 0.5 m/s (k_r / k_v * 1): as
+    # written, bit for bit
+    out = slow_loop(cmd, np.array([0.0, 0.0, -6.0]), np.array([5.0, 0.0, 0.0]), p, g)
+    assert out.a_d_W[2] == 1.0 * (-5.0 + 6.0) + 2.0 * (0.0 - 0.0) - g
+    # below the command (climbing back up): Eq. (4) as written
+    out = slow_loop(cmd, np.array([0.0, 0.0, -2.0]), np.array([5.0, 0.0, 1.0]), p, g)
+    assert out.a_d_W[2] == 1.0 * (-5.0 + 2.0) + 2.0 * (0.0 - 1.0) - g
+
+
+def test_after_climbing_over_woods_the_descent_keeps_the_clearance():
+    # flat ground, 8 trees/ha in the hills family's corridor (seed 1): climbing over the wood
+    # and down again once reached the ground to 1.07 m (skids 1.4 m up at a 10 ft clearance)
+    from noeflight.scenario.families import hills_scene
+    from noeflight.sim.loop import fly
+
+    r = fly(hills_scene(1, amplitude_m=0.5, density_per_ha=8).scenario, sensor_threads=1)
+    assert r.summary["near_misses"] == 0 and r.summary["min_clearance_m"] > 1.5
+    assert r.summary["min_skid_agl_m"] > 2.5

@@ -179,6 +179,8 @@ class Autopilot:
             p.a_min_mps2,
             p.a_max_mps2,
             phi_max,
+            p.descent_rate_max_mps,
+            p.descent_stop_fraction,
         )
         self.v_Hd_W = np.array([o[0], o[1]])
         self.v_zd_mps = o[2]

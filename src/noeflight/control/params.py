@@ -21,6 +21,12 @@ class AutopilotParams:
     # altitude error where the demo path starts to climb fell from 0.41 m to 0.32 m.
     k_r: float = 1.0
     k_v: float = 2.0
+    # The descent Eq. (4)'s altitude error may ask for (slow_loop.py, named addition): at most
+    # this in all (the guidance's max_descent_rate_mps, 3 m/s), and no more than stops within
+    # the height left with this fraction of the envelope's largest upward acceleration
+    # (A_max - g = 2.7 m/s^2; half, for the attitude and rotor lags before it acts).
+    descent_rate_max_mps: float = 3.0
+    descent_stop_fraction: float = 0.5
     # Maneuverability envelope, Eqs. (6)-(16)
     a_min_mps2: float = 2.0  # A_min: smallest thrust acceleration (not negative thrust)
     a_max_mps2: float = 12.5  # A_max: largest commanded acceleration magnitude (~1.27 g)

@@ -59,6 +59,8 @@ def slow_loop_core(
     a_min: float,
     a_max: float,
     phi_max: float,
+    v_down_max: float,
+    stop_fraction: float,
 ):
     """Eqs. (1)-(4) and the envelope on floats.
 
@@ -77,6 +79,20 @@ def slow_loop_core(
     a_Hd_n = (v_Hd_n - v_n) / tau_v  # Eq. (3)
     a_Hd_e = (v_Hd_e - v_e) / tau_v
     a_zd = k_r * (r_zd - p_z) + k_v * (v_zd - v_z) - g  # Eq. (4)
+    # Eq. (4) is k_v (v_zd + (k_r / k_v) e - v_z) - g with e = r_zd - p_z: a velocity loop on
+    # the reference rate v_zd + (k_r / k_v) e. Named addition: above the command (e > 0) the
+    # descent that reference asks for is limited to what the envelope can still stop within
+    # the height left (stop_fraction of the largest upward acceleration, A_max - g, leaving
+    # the rest for the attitude and rotor lags) and to v_down_max in all. Otherwise, a few
+    # metres above the command after climbing over a wood, Eq. (4) built up a 6 m/s descent
+    # that the saturated envelope (A_max) could not arrest: the skids came to 1.4 m of the
+    # ground at a 10 ft clearance. Below the limit, Eq. (4) as the paper writes it.
+    e_z = r_zd - p_z
+    if e_z > 0.0:
+        v_lim = math.sqrt(2.0 * stop_fraction * max(a_max - g, 0.0) * e_z)
+        v_lim = min(v_lim, max(v_down_max - v_zd, 0.0))
+        if k_r * e_z > k_v * v_lim:
+            a_zd = k_v * (v_zd + v_lim - v_z) - g
     a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max = envelope_core(
         a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max
     )
@@ -121,6 +137,8 @@ def slow_loop(
         params.a_min_mps2,
         params.a_max_mps2,
         math.radians(params.phi_max_deg),
+        params.descent_rate_max_mps,
+        params.descent_stop_fraction,
     )
     return SlowLoopOutput(
         v_Hd_W=np.array(out[0:2]),

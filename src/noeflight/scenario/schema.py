@@ -693,6 +693,8 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "a_min_mps2": {"ge": 0, "le": 50},
     "a_max_mps2": {"gt": 0, "le": 50},
     "phi_max_deg": {"gt": 0, "lt": 90},
+    "descent_rate_max_mps": {"gt": 0, "le": 100},
+    "descent_stop_fraction": {"gt": 0, "le": 1},
     "fast_omega_rad_s": {"gt": 0, "le": 100},
     "fast_zeta": {"gt": 0, "le": 10},
     "attitude_ref_omega_rad_s": {"gt": 0, "le": 100},
