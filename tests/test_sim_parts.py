@@ -9,6 +9,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
+from noeflight.sim.flight_stats import FlightStats
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.rates import RateError, RateSchedule
 from noeflight.sim.recorder import NUMERIC_COLUMNS, Recorder
@@ -40,25 +41,28 @@ def test_cross_track_against_hand_values():
     np.testing.assert_allclose(cross_track(n, e, route), [3.0, 0.0, 20.0, 4.0, 10.0])
 
 
-def _log(n_rows: int) -> dict[str, np.ndarray]:
-    t = np.arange(n_rows) * 0.05
-    log = {c: np.zeros(n_rows) for c in NUMERIC_COLUMNS}
-    log["t_s"] = t
-    log["north_m"] = 7.0 * t  # 7 m/s straight north
-    log["h_agl_m"] = np.full(n_rows, 4.0)
-    log["phi_deg"] = np.linspace(-10.0, 25.0, n_rows)
-    log["ac_d_mps2"] = np.full(n_rows, -9.0)
-    log["ac_n_mps2"] = np.full(n_rows, 3.0)
-    return log
-
-
 def test_summary_has_every_spec_key_and_hand_values():
-    log = _log(201)  # 10 s
+    stats = FlightStats(
+        ticks=1001,
+        distance_m=70.0,
+        mean_agl_m=4.0,
+        max_agl_m=4.5,
+        min_skid_agl_m=1.9,
+        mean_skid_agl_m=4.0 - 2.03,
+        max_cross_track_m=3.0,
+        max_bank_deg=25.0,
+        max_pitch_deg=8.0,
+        max_speed_mps=7.5,
+        max_accel_mps2=math.hypot(3.0, 9.0),
+        progress_m=69.0,
+    )
     events = [Event(0.0, "direct"), Event(3.0, "turn_left", "x"), Event(5.0, "direct")]
     s = summarise(
         scenario="x",
         outcome="reached",
-        log=log,
+        stats=stats,
+        mode_time_s={"direct": 8.0, "turn_left": 2.0},
+        route_length_m=75.0,
         events=events,
         min_clearance_m=2.5,
         flight_time_s=10.0,
@@ -69,6 +73,9 @@ def test_summary_has_every_spec_key_and_hand_values():
     assert s["distance_m"] == pytest.approx(70.0)
     assert s["max_bank_deg"] == pytest.approx(25.0)
     assert s["max_accel_mps2"] == pytest.approx(math.hypot(3.0, 9.0))
+    assert s["mode_time_s"] == {"direct": 8.0, "turn_left": 2.0}
+    assert s["contour_frac"] == 0.0
+    assert (s["route_length_m"], s["progress_m"]) == (75.0, 69.0)
     assert s["counts"] == {"direct": 2, "turn_left": 1}
     assert s["realtime_factor"] == pytest.approx(20.0)
     assert s["collided"] is False

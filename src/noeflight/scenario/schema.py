@@ -56,7 +56,8 @@ from noeflight.units import ft_to_m, kt_to_mps
 # ---------------------------------------------------------------------------------------------
 SPEED_KT = 15.0  # Sec. IV: the examples are flown at a nominal 15 kt
 CLEARANCE_FT = 10.0  # Sec. IV: nominal ground clearance 10 ft
-GOAL_RADIUS_M = 15.0  # "reached": within this of the last waypoint (about one rotor diameter)
+GOAL_RADIUS_M = 15.0  # "reached": within this of the last waypoint (about one rotor diameter),
+# with the progress along the route within this of its length (sim.flight_stats)
 HILLS_AMPLITUDE_M = 8.0  # gentle NOE relief; the spec's example value
 HILLS_WAVELENGTH_M = 250.0  # the spec's example value
 PRIOR_POSTING_M = 30.0  # Sec. III.C: a-priori terrain data ("DMA data") at ~30 m posting

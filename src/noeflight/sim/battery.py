@@ -1,19 +1,17 @@
 """Fly a generated scene (``noeflight.scenario.families``) and reduce it to one table row.
 
 ``fly_scene(scene)`` returns a dict with: name, family, outcome, collided, collision_t_s,
-min_clearance_m, flight_time_s, contour_frac (fraction of log rows in ``mode ==
-"contour"``), mean_agl_m (``h_agl_m``, the centre of gravity), mean_skid_agl_m
-(``skid_agl_m``), hover_turns (``counts["hover_turn"]``), near_misses (the flight's own
-``summary["near_misses"]``: episodes under 1.5 m judged at every tick, one under way at
-t = 0 not counted), the start and nominal speeds, and the outcome message.
-"""
+min_clearance_m, flight_time_s, contour_frac (the fraction of the flight time in
+``contour``), mean_agl_m (the centre of gravity above the true ground), mean_skid_agl_m
+(the skids), hover_turns (``counts["hover_turn"]``), near_misses (episodes under 1.5 m judged
+at every tick, one under way at t = 0 not counted), the start and nominal speeds, and the
+outcome message. Every figure is the flight's own summary (gathered at every plant tick,
+``sim.flight_stats``), none is taken from the log's rows."""
 
 from __future__ import annotations
 
 import math
 from typing import Any
-
-import numpy as np
 
 from noeflight.scenario.families import Scene
 from noeflight.sim import loop as _loop
@@ -51,22 +49,19 @@ def fly_scenario_from(
 def evaluate(scene: Scene, result: FlightResult) -> dict:
     """The row of one flown scene (see the module doc)."""
     s = result.summary
-    log = result.log
-    mode = np.asarray(log.column("mode").to_pylist(), dtype=object)
-    t = log.column("t_s").to_numpy()
     collided = bool(s["collided"])
     return {
         "name": scene.name,
         "family": scene.family,
         "outcome": s["outcome"],
         "collided": collided,
-        "collision_t_s": float(t[-1]) if collided and t.size else math.nan,
+        "collision_t_s": float(s["flight_time_s"]) if collided else math.nan,
         "min_clearance_m": float(s["min_clearance_m"]),
         "near_misses": int(s.get("near_misses", 0)),
         "flight_time_s": float(s["flight_time_s"]),
-        "contour_frac": float(np.mean(mode == "contour")) if mode.size else 0.0,
-        "mean_agl_m": float(np.nanmean(log.column("h_agl_m").to_numpy())),
-        "mean_skid_agl_m": float(np.nanmean(log.column("skid_agl_m").to_numpy())),
+        "contour_frac": float(s["contour_frac"]),
+        "mean_agl_m": float(s["mean_agl_m"]),
+        "mean_skid_agl_m": float(s["mean_skid_agl_m"]),
         "hover_turns": int(s["counts"].get("hover_turn", 0)),
         "start_speed_kt": float(scene.start_speed_kt),
         "nominal_speed_kt": float(scene.nominal_speed_kt),

@@ -6,6 +6,12 @@ guide (reference point, 2D range map, Fig. 3 path selection, Fig. 4 altitude pro
 slow loop (Eqs. 1-16, force inverse) -> fast loop (attitude law, kinematic inverse) ->
 integrate (6-DOF helicopter, RK4) -> judge (collision against the true world, goal, envelope).
 
+What the summary says of the flight is gathered at every base tick (``sim.flight_stats``),
+never from the log's rows; "reached" means the route has been flown to its end: within
+``goal_radius_m`` of the last waypoint *and* the progress along the route (monotone, the
+guidance's definition) within ``goal_radius_m`` of the route's length, so a route that
+returns to its start is not reached at t = 0.
+
 Every component runs on integer ticks of the base rate (``sim.rates``); time is ``k * dt``.
 Randomness: the world draws from ``SeedSequence(seed)`` (so a saved scenario rebuilds the
 same world for the report); the sensor noise from an independent stream of the same seed.
@@ -34,11 +40,13 @@ from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
+from noeflight.guidance.reference_point import PreparedRoute
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
 from noeflight.sensing.database import InertialDatabase
 from noeflight.sensing.rangefinder import RangeSensor
+from noeflight.sim.flight_stats import FS_PROGRESS, FlightStats, gather_tick, new_accumulator
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.outcome import Outcome
 from noeflight.sim.rates import RateSchedule
@@ -63,8 +71,9 @@ NEAR_MISS_M = 1.5
 # Collision and clearance are judged by conservative advancement (``_FlightLoop.run``): after
 # a clearance c the next check comes before the body could have closed c - NEAR_MISS_M at the
 # fastest any of its points moves (|v| + |omega| r_body), and at every base tick below
-# NEAR_MISS_M; so no contact and no near miss falls between two checks, at any log rate.
-# The body's points move no faster than |v| + |omega| * this factor * its largest extent.
+# NEAR_MISS_M; so no contact and no near miss falls between two checks, at any log rate. The
+# judge also checks at every slow-loop tick (rates "judge"), so min_clearance_m samples the
+# same ticks whatever sim.log_rate_hz (the log's own rows only fill its clearance_m column).
 # Default max_time_s when the scenario leaves it open: the route at the nominal speed,
 # times this factor, plus a fixed allowance for hover-turns and climbs.
 TIMEOUT_FACTOR = 2.5
@@ -143,6 +152,8 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2) -> FlightSetup:
             "sensor": sp.rate_hz,
             "guidance": gp.rate_hz,
             "log": scenario.sim.log_rate_hz,
+            # the judge's fixed sampling (NEAR_MISS_M): the slow loop's rate, never the log's
+            "judge": ap.slow_rate_hz,
         },
     )
     # Start: at the flight's clearance above the true ground (skids at clearance_ft), in
@@ -252,8 +263,24 @@ class _FlightLoop:
         goal = np.asarray(sc.route.waypoints[-1], dtype=float)
         goal_r2 = sc.route.goal_radius_m**2
         route_ne = np.asarray(sc.route.waypoints, dtype=float)
+        # the flight's own figures, every base tick (sim.flight_stats), and the progress
+        # along the route that "reached" needs: its end within goal_radius_m
+        route = PreparedRoute.of(sc.route.waypoints)
+        route_w, s_cum = route.waypoints_ne, route.s_cum_m
+        self.route_length_m = float(s_cum[-1])
+        progress_goal = self.route_length_m - sc.route.goal_radius_m
+        window = float(sc.guidance_params().progress_window_m)
+        tr = world.terrain.repr()
+        skid = float(body.skid_below_cg_m)
+        stats = new_accumulator()
+        no_accel = np.zeros(3)
+        x = heli.x
+        gather_tick(stats, x, no_accel, tr.kind, tr.fp, tr.waves, tr.grid,
+                    skid, route_w, s_cum, window)  # fmt: skip
+        mode_ticks: dict[str, int] = {}
         n_ticks = int(math.ceil(s.max_time_s * sched.base_hz))
         log_period = sched.periods["log"]
+        judge_period = sched.periods["judge"]
         sensor_period = sched.periods["sensor"]
         guidance_period = sched.periods["guidance"]
         rec = Recorder(n_ticks // log_period + 2)
@@ -280,12 +307,10 @@ class _FlightLoop:
         in_near = False
         near_t0 = 0.0
         near_min = math.inf
-        distance = 0.0
         self.safety_state = None
         outcome = Outcome.TIMEOUT
         message = Outcome.TIMEOUT.message
         k = 0
-        x = heli.x
         pipeline = self.sensor_pipeline
         pending = None
         while k <= n_ticks:
@@ -354,11 +379,16 @@ class _FlightLoop:
             stick = ap.update(k, x, cmd)
             t1 = perf()
             T["autopilot"] += t1 - t0
-            # -- log one row per log tick (the autopilot's slow-loop rate by default)
-            if k % log_period == 0 or k >= next_check:
+            # -- judge the clearance (every slow-loop tick, and by conservative advancement:
+            # the same ticks at any log rate) and log one row per log tick (the slow-loop
+            # rate by default: then every log row is a judged one)
+            judged = k % judge_period == 0 or k >= next_check
+            logged = k % log_period == 0
+            if judged or logged:
                 if R_WB is None:
                     R_WB = quat_to_dcm(x[SL_Q])
                 clear = float(world.clearance(p_W, R_WB, body))
+            if judged:
                 min_clear = min(min_clear, clear)
                 next_check = k + _ticks_until_check(clear, x, r_body, dt)
                 if clear < NEAR_MISS_M:
@@ -373,20 +403,22 @@ class _FlightLoop:
                     in_near = False
                     if near_t0 > 0.0:
                         events.append(Event(t, "near_miss", _near_detail(near_t0, t, near_min)))
-                if k % log_period == 0 or clear <= 0.0:
-                    self._log(rec, t, x, ap, gout, db, clear)
+            if logged or (judged and clear <= 0.0):
+                self._log(rec, t, x, ap, gout, db, clear)
+            if judged or logged:
                 T["logging"] += perf() - t1
-                if clear <= 0.0:
-                    outcome, message = Outcome.COLLIDED, _collision_message(t, p_W)
-                    break
+            if judged and clear <= 0.0:
+                outcome, message = Outcome.COLLIDED, _collision_message(t, p_W)
+                break
             if self.progress is not None and k % progress_every == 0:
                 self.progress(t, s.max_time_s, decisions)
             # -- integrate (Sec. III.A)
             t0 = perf()
-            x_prev0, x_prev1 = x[0], x[1]
             x = heli.step(stick, dt)
+            if k < n_ticks:  # the tick flown, in the mode in force (summary mode_time_s)
+                mode = gout.mode
+                mode_ticks[mode] = mode_ticks.get(mode, 0) + 1
             k += 1
-            distance += math.hypot(x[0] - x_prev0, x[1] - x_prev1)
             t1 = perf()
             T["plant"] += t1 - t0
             # -- judge: envelope, collision, goal
@@ -394,8 +426,11 @@ class _FlightLoop:
             if bad:
                 outcome, message = Outcome.DIVERGED, f"t = {k * dt:.2f} s: {bad}"
                 break
+            # the state reached, with the a_c that was in force on the way (flight_stats)
+            gather_tick(stats, x, ap.a_c_W, tr.kind, tr.fp, tr.waves, tr.grid,
+                        skid, route_w, s_cum, window)  # fmt: skip
             dn, de = x[0] - goal[0], x[1] - goal[1]
-            if dn * dn + de * de <= goal_r2:
+            if dn * dn + de * de <= goal_r2 and stats[FS_PROGRESS] >= progress_goal:
                 self._log(rec, k * dt, x, ap, gout, db, math.nan)
                 outcome, message = Outcome.REACHED, Outcome.REACHED.message
                 break
@@ -405,7 +440,8 @@ class _FlightLoop:
         if in_near and near_t0 > 0.0:
             events.append(Event(k * dt, "near_miss", _near_detail(near_t0, k * dt, near_min)))
         self.near_misses = near_misses
-        self.distance_m = distance
+        self.stats = FlightStats.of(stats, skid)
+        self.mode_time_s = {m: n * dt for m, n in mode_ticks.items()}
         flight_time = min(k, n_ticks) * dt
         if self.progress is not None:
             self.progress(flight_time, s.max_time_s, decisions)
@@ -494,12 +530,13 @@ class _FlightLoop:
             a = np.gradient(v, t) if t.size > 2 else np.zeros_like(v)
             rec.set_column(f"af_{c}_mps2", a - gz)
         wall = time.perf_counter() - self.wall0
-        log = {c: rec.array(c) for c in rec.columns}
         summary = summarise(
             scenario=sc.name,
             outcome=outcome.value,
             message=message,
-            log=log,
+            stats=self.stats,
+            mode_time_s=self.mode_time_s,
+            route_length_m=self.route_length_m,
             events=events,
             min_clearance_m=min_clear,
             flight_time_s=flight_time,
@@ -507,9 +544,7 @@ class _FlightLoop:
             version=noeflight.__version__,
         )
         summary["timing_s"] = {k: round(v, 6) for k, v in self.timing.items()}
-        # From the flight itself, not the log rows (issue 10): every plant tick.
-        summary["distance_m"] = float(getattr(self, "distance_m", summary["distance_m"]))
-        summary["near_misses"] = int(getattr(self, "near_misses", 0))
+        summary["near_misses"] = int(self.near_misses)
         summary["near_miss_threshold_m"] = NEAR_MISS_M
         return FlightResult(
             scenario_name=sc.name,

@@ -1,10 +1,13 @@
-"""summary.json from a flight's log and events (keys of docs/spec/cli.md)."""
+"""summary.json from a flight's own figures and events (keys of docs/spec/cli.md); the
+log's cross-track column."""
 
 from __future__ import annotations
 
 from collections import Counter
 
 import numpy as np
+
+from noeflight.sim.flight_stats import FlightStats
 
 
 def cross_track(n: np.ndarray, e: np.ndarray, route_ne: np.ndarray) -> np.ndarray:
@@ -23,7 +26,9 @@ def summarise(
     *,
     scenario: str,
     outcome: str,
-    log: dict[str, np.ndarray],
+    stats: FlightStats,
+    mode_time_s: dict[str, float],
+    route_length_m: float,
     events: list,
     min_clearance_m: float,
     flight_time_s: float,
@@ -31,31 +36,32 @@ def summarise(
     version: str,
     message: str = "",
 ) -> dict:
-    n, e = log["north_m"], log["east_m"]
-    distance = float(np.sum(np.hypot(np.diff(n), np.diff(e)))) if n.size > 1 else 0.0
-    agl = log["h_agl_m"]
-    ac = np.sqrt(log["ac_n_mps2"] ** 2 + log["ac_e_mps2"] ** 2 + log["ac_d_mps2"] ** 2)
+    """The summary of a flight from its own figures (``sim.flight_stats``, gathered at every
+    plant tick; ``mode_time_s``, the time each guidance mode was in force), never from the
+    log's rows: the same flight logged at any ``sim.log_rate_hz`` has the same summary."""
     kinds = Counter(ev.kind for ev in events)
-
-    def fmax(a: np.ndarray) -> float:
-        a = a[np.isfinite(a)]
-        return float(np.max(a)) if a.size else 0.0
-
+    flown = float(flight_time_s)
     return {
         "scenario": scenario,
         "outcome": outcome,
         "outcome_message": message,
         "collided": outcome == "collided",
-        "flight_time_s": round(float(flight_time_s), 6),
-        "distance_m": distance,
+        "flight_time_s": round(flown, 6),
+        "distance_m": stats.distance_m,
+        "route_length_m": float(route_length_m),
+        "progress_m": stats.progress_m,
         "min_clearance_m": float(min_clearance_m),
-        "mean_agl_m": float(np.mean(agl)) if agl.size else 0.0,
-        "max_agl_m": fmax(agl),
-        "min_skid_agl_m": float(np.min(log["skid_agl_m"])) if agl.size else 0.0,
-        "max_cross_track_m": fmax(log["cross_track_m"]),
-        "max_bank_deg": fmax(np.abs(log["phi_deg"])),
-        "max_pitch_deg": fmax(np.abs(log["theta_deg"])),
-        "max_accel_mps2": fmax(ac),
+        "mean_agl_m": stats.mean_agl_m,
+        "max_agl_m": stats.max_agl_m,
+        "min_skid_agl_m": stats.min_skid_agl_m,
+        "mean_skid_agl_m": stats.mean_skid_agl_m,
+        "max_cross_track_m": stats.max_cross_track_m,
+        "max_bank_deg": stats.max_bank_deg,
+        "max_pitch_deg": stats.max_pitch_deg,
+        "max_speed_mps": stats.max_speed_mps,
+        "max_accel_mps2": stats.max_accel_mps2,
+        "mode_time_s": {k: round(v, 6) for k, v in sorted(mode_time_s.items())},
+        "contour_frac": mode_time_s.get("contour", 0.0) / flown if flown > 0.0 else 0.0,
         "events": [ev.to_dict() for ev in events],
         "counts": dict(sorted(kinds.items())),
         "wall_time_s": float(wall_time_s),

@@ -1,0 +1,172 @@
+"""What summary.json says of the flight, gathered at every plant tick (issue 10).
+
+The log's rows are a sampling of the flight (``sim.log_rate_hz``, 20 Hz by default, as low
+as 0.1 Hz); the summary's figures are not taken from them. ``gather_tick`` is called once per
+base tick on the state the plant is in (and once more on the state a flight ends in when it
+reaches its goal) and folds it into one accumulator array with the named layout below:
+distance flown, height above the true ground (mean, max; the skids' least), largest
+cross-track distance, bank, pitch, ground speed, commanded acceleration, and the progress
+along the route that "reached" is judged by.
+
+Progress along the route (the guidance's definition, ``guidance.reference_point``): the
+arc length of the helicopter's closest point on the route polyline, searched only between
+the progress so far and ``window_m`` further on (``GuidanceParams.progress_window_m``), and
+never decreasing. So a route that doubles back or returns to its start is flown leg after
+leg: being near its last waypoint at the start is progress 0, not the route's end.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from noeflight.frames import quat_to_euler
+from noeflight.vehicle.state import I_P, I_Q, I_V
+from noeflight.world.terrain import terrain_eval
+
+# Layout of the accumulator (one float64 array; nobody outside this module writes raw offsets)
+FS_TICKS = 0  # states gathered
+FS_DISTANCE = 1  # horizontal distance flown (m), summed tick to tick
+FS_AGL_SUM = 2  # sum of the centre of gravity's height above the true ground (m)
+FS_AGL_MAX = 3
+FS_SKID_AGL_MIN = 4  # the skids' (lowest point's) least height above the true ground
+FS_CROSS_MAX = 5  # largest horizontal distance from the route polyline (m)
+FS_BANK_MAX = 6  # largest |bank| (rad)
+FS_PITCH_MAX = 7  # largest |pitch| (rad)
+FS_SPEED_MAX = 8  # largest ground speed, 3D (m/s)
+FS_ACCEL_MAX = 9  # largest |a_c| commanded (m/s^2, Eq. 5 after the envelope)
+FS_PROGRESS = 10  # progress along the route (m of arc length)
+FS_PREV_N = 11  # the last state's position (for the distance)
+FS_PREV_E = 12
+N_FS = 13
+
+
+def new_accumulator() -> np.ndarray:
+    acc = np.zeros(N_FS)
+    acc[FS_AGL_MAX] = -math.inf
+    acc[FS_SKID_AGL_MIN] = math.inf
+    acc[FS_PREV_N] = math.nan
+    return acc
+
+
+@njit(cache=True)
+def route_progress(route_w, s_cum, pn, pe, s_min, s_max):
+    """Arc length of the closest point of the route's part between arc lengths s_min and
+    s_max (``reference_point.project_on_route``, compiled): a leg outside the window is not
+    searched, one partly inside only on that part."""
+    n_w = route_w.shape[0]
+    if n_w < 2:
+        return 0.0
+    total = s_cum[n_w - 1]
+    s_min = min(max(s_min, 0.0), total)
+    s_max = max(s_max, s_min)
+    best_d = math.inf
+    best_s = s_min
+    for k in range(n_w - 1):
+        if s_cum[k + 1] < s_min or s_cum[k] > s_max:
+            continue
+        an, ae = route_w[k, 0], route_w[k, 1]
+        dn, de = route_w[k + 1, 0] - an, route_w[k + 1, 1] - ae
+        seg = s_cum[k + 1] - s_cum[k]
+        t_lo = min(max((s_min - s_cum[k]) / seg, 0.0), 1.0)
+        t_hi = min(max((s_max - s_cum[k]) / seg, 0.0), 1.0)
+        t = ((pn - an) * dn + (pe - ae) * de) / (seg * seg)
+        t = min(max(t, t_lo), t_hi)
+        d = math.hypot(pn - (an + t * dn), pe - (ae + t * de))
+        if d < best_d:
+            best_d = d
+            best_s = s_cum[k] + t * seg
+    return best_s
+
+
+@njit(cache=True)
+def _cross_track(route_w, pn, pe):
+    """Distance from the whole route polyline (``metrics.cross_track`` for one point)."""
+    n_w = route_w.shape[0]
+    if n_w < 2:
+        return math.hypot(pn - route_w[0, 0], pe - route_w[0, 1])
+    best = math.inf
+    for k in range(n_w - 1):
+        an, ae = route_w[k, 0], route_w[k, 1]
+        dn, de = route_w[k + 1, 0] - an, route_w[k + 1, 1] - ae
+        L2 = dn * dn + de * de
+        t = ((pn - an) * dn + (pe - ae) * de) / L2 if L2 > 0.0 else 0.0
+        t = min(max(t, 0.0), 1.0)
+        best = min(best, math.hypot(pn - (an + t * dn), pe - (ae + t * de)))
+    return best
+
+
+@njit(cache=True)
+def gather_tick(acc, x, a_c, tkind, tfp, twaves, tgrid, skid_below_m, route_w, s_cum, window_m):
+    """Fold state ``x`` (with the commanded acceleration ``a_c`` in force) into ``acc``."""
+    pn, pe, h = x[I_P], x[I_P + 1], -x[I_P + 2]
+    if not math.isnan(acc[FS_PREV_N]):
+        acc[FS_DISTANCE] += math.hypot(pn - acc[FS_PREV_N], pe - acc[FS_PREV_E])
+    acc[FS_PREV_N] = pn
+    acc[FS_PREV_E] = pe
+    ground, _, _ = terrain_eval(tkind, tfp, twaves, tgrid, pn, pe)
+    agl = h - ground
+    acc[FS_TICKS] += 1.0
+    acc[FS_AGL_SUM] += agl
+    acc[FS_AGL_MAX] = max(acc[FS_AGL_MAX], agl)
+    acc[FS_SKID_AGL_MIN] = min(acc[FS_SKID_AGL_MIN], agl - skid_below_m)
+    acc[FS_CROSS_MAX] = max(acc[FS_CROSS_MAX], _cross_track(route_w, pn, pe))
+    euler = quat_to_euler(x[I_Q : I_Q + 4])  # (as the log's phi_deg, theta_deg)
+    acc[FS_BANK_MAX] = max(acc[FS_BANK_MAX], abs(euler[0]))
+    acc[FS_PITCH_MAX] = max(acc[FS_PITCH_MAX], abs(euler[1]))
+    v0, v1, v2 = x[I_V], x[I_V + 1], x[I_V + 2]
+    acc[FS_SPEED_MAX] = max(acc[FS_SPEED_MAX], math.sqrt(v0 * v0 + v1 * v1 + v2 * v2))
+    acc[FS_ACCEL_MAX] = max(
+        acc[FS_ACCEL_MAX], math.sqrt(a_c[0] * a_c[0] + a_c[1] * a_c[1] + a_c[2] * a_c[2])
+    )
+    s0 = acc[FS_PROGRESS]
+    acc[FS_PROGRESS] = max(s0, route_progress(route_w, s_cum, pn, pe, s0, s0 + window_m))
+
+
+@dataclass(frozen=True)
+class FlightStats:
+    """The accumulator's figures, in the units of summary.json."""
+
+    ticks: int
+    distance_m: float
+    mean_agl_m: float
+    max_agl_m: float
+    min_skid_agl_m: float
+    mean_skid_agl_m: float
+    max_cross_track_m: float
+    max_bank_deg: float
+    max_pitch_deg: float
+    max_speed_mps: float
+    max_accel_mps2: float
+    progress_m: float
+
+    @staticmethod
+    def of(acc: np.ndarray, skid_below_m: float) -> FlightStats:
+        n = int(acc[FS_TICKS])
+        mean = float(acc[FS_AGL_SUM] / n) if n else 0.0
+        return FlightStats(
+            ticks=n,
+            distance_m=float(acc[FS_DISTANCE]),
+            mean_agl_m=mean,
+            max_agl_m=float(acc[FS_AGL_MAX]) if n else 0.0,
+            min_skid_agl_m=float(acc[FS_SKID_AGL_MIN]) if n else 0.0,
+            mean_skid_agl_m=mean - float(skid_below_m) if n else 0.0,
+            max_cross_track_m=float(acc[FS_CROSS_MAX]),
+            max_bank_deg=math.degrees(float(acc[FS_BANK_MAX])),
+            max_pitch_deg=math.degrees(float(acc[FS_PITCH_MAX])),
+            max_speed_mps=float(acc[FS_SPEED_MAX]),
+            max_accel_mps2=float(acc[FS_ACCEL_MAX]),
+            progress_m=float(acc[FS_PROGRESS]),
+        )
+
+
+__all__ = [
+    "FlightStats",
+    "N_FS",
+    "gather_tick",
+    "new_accumulator",
+    "route_progress",
+]
