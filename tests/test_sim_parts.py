@@ -10,7 +10,7 @@ import pyarrow as pa
 import pytest
 
 from noeflight.sim.flight_stats import FlightStats
-from noeflight.sim.metrics import cross_track, summarise
+from noeflight.sim.metrics import cross_track, stick_activity, summarise
 from noeflight.sim.rates import RateError, RateSchedule
 from noeflight.sim.recorder import NUMERIC_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
@@ -80,6 +80,21 @@ def test_summary_has_every_spec_key_and_hand_values():
     assert s["realtime_factor"] == pytest.approx(20.0)
     assert s["collided"] is False
     json.dumps(s)  # serialisable as it stands
+
+
+def test_stick_activity_counts_flips_time_at_the_limits_and_the_rate():
+    # 100 Hz: 0.2 s at +1, 0.1 s at -1 (a flip), 1 s in the middle, then +1 again 1.1 s after
+    # the last -1 (not a flip: slower than STICK_FLIP_WINDOW_S).
+    t = np.arange(200) * 0.01
+    s = np.zeros(200)
+    s[10:30] = 1.0
+    s[30:40] = -1.0
+    s[150:160] = 0.99  # within 2 % of the travel (2 x 0.02) of +1
+    a = stick_activity(t, s, -1.0, 1.0)
+    assert a["flips"] == 1
+    assert a["at_limit_s"] == pytest.approx(0.4)
+    rate = np.diff(s) / 0.01
+    assert a["rate_rms"] == pytest.approx(float(np.sqrt(np.mean(rate**2))))
 
 
 def test_recorder_grows_and_keeps_rows():

@@ -68,3 +68,46 @@ def summarise(
         "realtime_factor": float(flight_time_s / wall_time_s) if wall_time_s > 0 else 0.0,
         "version": version,
     }
+
+
+# Stick activity (issue 10: the limit cycle of fig7's avoidance turns). A stick is at a
+# travel limit within STICK_AT_LIMIT_FRAC of its travel of it; a *flip* is a move from one
+# travel limit to the other within STICK_FLIP_WINDOW_S (a pilot never does that in a turn).
+STICK_AT_LIMIT_FRAC = 0.02
+STICK_FLIP_WINDOW_S = 0.5
+STICK_CHANNELS = ("long", "lat", "coll", "ped")
+
+
+def stick_activity(t: np.ndarray, stick: np.ndarray, lo: float, hi: float) -> dict[str, float]:
+    """One stick's time history (uniform rows ``t``): ``flips`` (limit to limit within
+    STICK_FLIP_WINDOW_S), ``at_limit_s`` (time within STICK_AT_LIMIT_FRAC of a limit),
+    ``rate_rms`` (root mean square of the stick rate, travel units per second)."""
+    t = np.asarray(t, dtype=float)
+    s = np.asarray(stick, dtype=float)
+    if t.size < 2:
+        return {"flips": 0, "at_limit_s": 0.0, "rate_rms": 0.0}
+    dt = float(np.median(np.diff(t)))
+    tol = STICK_AT_LIMIT_FRAC * (hi - lo)
+    side = np.where(s >= hi - tol, 1, np.where(s <= lo + tol, -1, 0))
+    hits = np.flatnonzero(side)
+    flips = 0
+    for a, b in zip(hits[:-1], hits[1:], strict=True):
+        if side[a] != side[b] and t[b] - t[a] <= STICK_FLIP_WINDOW_S:
+            flips += 1
+    rate = np.diff(s) / np.diff(t)
+    return {
+        "flips": flips,
+        "at_limit_s": float(np.count_nonzero(side) * dt),
+        "rate_rms": float(np.sqrt(np.mean(rate * rate))),
+    }
+
+
+def sticks_activity(log, lo, hi, t0: float = -np.inf, t1: float = np.inf) -> dict[str, dict]:
+    """``stick_activity`` of the four sticks of a log (``log.parquet``'s columns) between t0
+    and t1; ``lo``, ``hi``: the travel limits per channel (the vehicle's actuator_min/max)."""
+    t = np.asarray(log.column("t_s").to_numpy(), dtype=float)
+    m = (t >= t0) & (t <= t1)
+    return {
+        ch: stick_activity(t[m], log.column(f"stick_{ch}").to_numpy()[m], lo[i], hi[i])
+        for i, ch in enumerate(STICK_CHANNELS)
+    }
