@@ -130,39 +130,74 @@ def test_report_size_is_reasonable(page):
     assert report.stat().st_size < 15e6
 
 
-# Appended to a copy of the page: the document's scroll width against the window's, and any
-# element (outside the scrolling table and pre boxes) whose right edge passes the window.
+# Appended to a copy of the page: the document's scroll width against the window's, and every
+# element whose right edge passes the window, but for those inside a box that scrolls or clips
+# sideways itself (the tables and the scenario's pre box scroll within the page).
 WIDTH_PROBE = """<script>
 setTimeout(function () {
   var W = document.documentElement.clientWidth, wide = [];
-  document.querySelectorAll("body > *").forEach(function (el) {
-    if (el.getBoundingClientRect().right > W + 1) wide.push(el.tagName + "#" + el.id);
+  function insideScroller(el) {
+    for (var p = el.parentElement; p && p !== document.body; p = p.parentElement) {
+      if (getComputedStyle(p).overflowX !== "visible") return true;
+    }
+    return false;
+  }
+  document.querySelectorAll("body *").forEach(function (el) {
+    var r = el.getBoundingClientRect();
+    if (r.width > 0 && r.right > W + 1 && !insideScroller(el)) {
+      wide.push(el.tagName + (el.id ? "#" + el.id : "") + " " + Math.round(r.right));
+    }
   });
   document.title = "NOEPROBE" + JSON.stringify({
-    sw: document.documentElement.scrollWidth, cw: W, wide: wide
+    sw: document.documentElement.scrollWidth, cw: W, wide: wide.slice(0, 20),
+    clip: getComputedStyle(document.documentElement).overflowX +
+      "/" + getComputedStyle(document.body).overflowX
   }) + "NOEPROBE";
 }, 3000);
 </script>"""
 
 
-@pytest.mark.slow  # ~5 s: one chromium run
-def test_a_600_px_window_does_not_scroll_sideways(page, tmp_path):
-    out, report, _ = page
-    narrow = out / "narrow.html"
-    text = report.read_text(encoding="utf-8")
-    # a long event detail and a wide summary value: what a real flight's tables hold
-    text = text.replace("</body>", "<table><tr><td>" + "x" * 400 + "</td></tr></table></body>")
-    narrow.write_text(text.replace("</body>", WIDTH_PROBE + "</body>"), encoding="utf-8")
+@pytest.fixture(scope="module")
+def page_with_movie(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report_movie")
+    return write_outputs(synthetic_result(), out, movie=True)["report"]
+
+
+def _width_probe(page_text: str, path: Path, user_dir: Path, width_px: int) -> dict:
+    path.write_text(page_text.replace("</body>", WIDTH_PROBE + "</body>"), encoding="utf-8")
     r = subprocess.run(
         [
             str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu",
             "--enable-unsafe-swiftshader", "--no-first-run", "--disable-background-networking",
-            f"--user-data-dir={tmp_path / 'ud'}", "--window-size=600,900",
-            f"--virtual-time-budget={VIRTUAL_TIME_MS}", "--dump-dom", narrow.resolve().as_uri(),
+            f"--user-data-dir={user_dir}", f"--window-size={width_px},900",
+            f"--virtual-time-budget={VIRTUAL_TIME_MS}", "--dump-dom", path.resolve().as_uri(),
         ],
         capture_output=True, text=True, timeout=TIMEOUT_S,
     )  # fmt: skip
     m = re.search(r"NOEPROBE(\{.*?\})NOEPROBE", r.stdout, re.S)
     assert m, r.stderr[-2000:]
-    probe = json.loads(m.group(1).replace("&quot;", '"'))
+    return json.loads(m.group(1).replace("&quot;", '"'))
+
+
+@pytest.mark.slow  # ~10 s: the movie, one chromium run
+def test_a_600_px_window_does_not_scroll_sideways(page_with_movie, tmp_path):
+    # The whole page of a flight with its movie (a 640 px video: what scrolled sideways at
+    # 600 px, issue 10), a long event detail and a wide summary value, at 600 px: nothing
+    # passes the window's right edge, and the page does not hide overflow to pass (clipped
+    # content is no better than a sideways scroll).
+    text = page_with_movie.read_text(encoding="utf-8")
+    text = text.replace("</body>", "<table><tr><td>" + "x" * 400 + "</td></tr></table></body>")
+    probe = _width_probe(text, tmp_path / "narrow.html", tmp_path / "ud", 600)
+    assert probe["clip"] == "visible/visible", probe
     assert probe["sw"] <= probe["cw"] and probe["wide"] == [], probe
+
+
+@pytest.mark.slow
+def test_the_width_probe_sees_a_page_that_scrolls_sideways(page_with_movie, tmp_path):
+    """Not vacuous: the same page with the video at its own 640 px (the page before the fix)
+    is caught at 600 px."""
+    text = page_with_movie.read_text(encoding="utf-8").replace(
+        "img, video { max-width: 100%; height: auto; }", "img { max-width: 100%; }"
+    )
+    probe = _width_probe(text, tmp_path / "wide.html", tmp_path / "ud", 600)
+    assert probe["sw"] > probe["cw"] and any(w.startswith("VIDEO") for w in probe["wide"]), probe

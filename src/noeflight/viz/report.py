@@ -68,10 +68,9 @@ table { border-collapse: collapse; font-size: 0.9em; display: block; max-width: 
         overflow-x: auto; }
 td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left;
          overflow-wrap: anywhere; }
-html, body { max-width: 100%; overflow-x: hidden; }
-img { max-width: 100%; }
+img, video { max-width: 100%; height: auto; }
 pre { background: #f4f4f4; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
-#noe-errors { color: #b00; white-space: pre; }
+#noe-errors { color: #b00; white-space: pre-wrap; overflow-wrap: anywhere; }
 .chip { display: inline-block; width: 0.8em; height: 0.8em; margin-right: 0.4em; }
 nav a { margin-right: 1em; }
 </style>"""
