@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import io
+import re
 
 from rich.console import Console
 
-from noeflight.viz.terminal import FlightProgress, print_summary
+from noeflight.viz.terminal import FlightProgress, print_summary, stage
 
 
 def _console(tty: bool) -> tuple[Console, io.StringIO]:
@@ -62,3 +63,21 @@ def test_summary_table_formats_the_spec_keys():
     assert "2.50" in out
     assert "61.2x" in out
     assert "direct 4, turn_left 3" in out
+
+
+def test_a_long_stage_says_what_it_does_before_and_how_long_after():
+    # The pictures and the movie take up to ~35 s (issue 10: the bar froze, `noe report
+    # --movie` was silent): the stage is named before the work starts, then timed.
+    console, buf = _console(tty=False)
+    with stage("writing the movie", console=console):
+        assert buf.getvalue() == "writing the movie ...\n"  # said before the work
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 2 and re.fullmatch(r"writing the movie: done in \d+\.\d s", lines[1])
+    console, buf = _console(tty=True)
+    with stage("writing the movie", console=console):
+        pass
+    assert "writing the movie: done in" in buf.getvalue()
+    console, buf = _console(tty=False)
+    with stage("writing the movie", quiet=True, console=console):
+        pass
+    assert buf.getvalue() == ""
