@@ -163,3 +163,25 @@ def test_the_summary_is_the_flight_s_whatever_the_log_rate():
     # what the log's two rows at 0.1 Hz would have said (the bug: distance 385 m, not 421)
     n_lo, e_lo = low.column("north_m"), low.column("east_m")
     assert float(np.sum(np.hypot(np.diff(n_lo), np.diff(e_lo)))) < s["distance_m"]
+
+
+@pytest.mark.slow
+def test_a_blind_flight_collides_at_the_same_tick_whatever_the_log_rate():
+    # Issue 10: with a 1 m sensor (blind) and the safety layer off, fig7's trees are flown
+    # into at 14.3 s; at sim.log_rate_hz = 0.1 the flight was "reached", not collided.
+    def blind(hz):
+        return fly(
+            load_scenario(
+                "fig7",
+                [
+                    ("sensor.max_range_m", 1),
+                    ("guidance.safety_layer", False),
+                    ("sim.log_rate_hz", hz),
+                ],
+            )  # fmt: skip
+        ).summary
+
+    low, high = blind(0.1), blind(20.0)
+    assert low["outcome"] == high["outcome"] == "collided"
+    assert low["flight_time_s"] == high["flight_time_s"] == pytest.approx(14.32, abs=0.05)
+    assert low["min_clearance_m"] == high["min_clearance_m"] <= 0.0
