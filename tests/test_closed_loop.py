@@ -80,11 +80,14 @@ def test_log_has_the_named_columns_and_agrees_with_the_summary(gap_row):
     # One row per slow-loop step (20 Hz), time from 0 to the end of the flight.
     assert t[0] == 0.0 and np.allclose(np.diff(t[:-1]), 0.05)
     assert t[-1] == pytest.approx(summary["flight_time_s"])
-    # Independent recomputation of summary values from the log.
-    assert summary["distance_m"] == pytest.approx(np.sum(np.hypot(np.diff(n), np.diff(e))))
+    # Independent recomputation of summary values from the log: the summary is the flight's,
+    # every plant tick (docs/outputs.md), the log's rows every fifth tick, so they agree to
+    # what changes within a tick; a maximum over every tick is at least the rows' maximum.
+    chords = np.sum(np.hypot(np.diff(n), np.diff(e)))
+    assert chords <= summary["distance_m"] == pytest.approx(chords, rel=1e-4)
     agl = log.column("h_agl_m").to_numpy()
-    assert summary["max_agl_m"] == pytest.approx(np.nanmax(agl))
-    assert summary["mean_agl_m"] == pytest.approx(np.mean(agl))
+    assert np.nanmax(agl) <= summary["max_agl_m"] == pytest.approx(np.nanmax(agl), abs=0.01)
+    assert summary["mean_agl_m"] == pytest.approx(np.mean(agl), abs=0.01)
     assert np.all(np.isfinite(log.column("h_m").to_numpy()))
     # The mode column carries the decision in force, as in the event kinds.
     modes = set(log.column("mode").to_pylist())

@@ -255,7 +255,9 @@ def test_hills_trees_in_the_corridor():
 
 
 # ------------------------------------------------------------------------ the row helper
-def test_evaluate_reads_the_log():
+def test_evaluate_takes_the_flight_s_own_figures_not_the_log_s():
+    # The row's figures are the summary's (gathered at every plant tick); the log's rows,
+    # here saying something else, are a sampling of the flight (issue 10).
     import pyarrow as pa
 
     from noeflight.sim.result import FlightResult
@@ -274,6 +276,9 @@ def test_evaluate_reads_the_log():
         "collided": True,
         "min_clearance_m": -0.1,
         "flight_time_s": 0.15,
+        "contour_frac": 0.2,
+        "mean_agl_m": 6.25,
+        "mean_skid_agl_m": 4.22,
         "counts": {"hover_turn": 1},
         "near_misses": 2,
         "wall_time_s": 0.1,
@@ -281,6 +286,6 @@ def test_evaluate_reads_the_log():
     }
     scene = F.ahead()[0]
     row = evaluate(scene, FlightResult("x", "", log, [], summary))
-    assert row["contour_frac"] == 0.5 and row["near_misses"] == 2 and row["hover_turns"] == 1
-    assert row["mean_agl_m"] == 6.5 and row["mean_skid_agl_m"] == 4.5
+    assert row["contour_frac"] == 0.2 and row["near_misses"] == 2 and row["hover_turns"] == 1
+    assert row["mean_agl_m"] == 6.25 and row["mean_skid_agl_m"] == 4.22
     assert row["collision_t_s"] == 0.15 and row["collided"] and row["family"] == "ahead"
