@@ -242,28 +242,3 @@ def test_uncompensated_roll_step_overshoots_as_noted():
     o1, o3 = overshoot(1.0), overshoot(3.0)
     assert o1 > 0.08  # measured 12.6 %
     assert o3 < 0.5 * o1  # measured 1.0 %
-
-
-def test_the_slow_loop_command_reaches_the_fast_loop_through_a_first_order_hold():
-    # A step of the slow loop's roll command (and of the heading) moves the fast loop's
-    # command over one slow period (five fast steps at 20 / 100 Hz), not at once: the
-    # reference's acceleration then grows by a fifth of omega_r^2 x the step per fast step
-    # instead of jumping by all of it (what, through the lag compensation's n^2, drove the
-    # sticks between their travel limits, issue 10).
-    t0 = trim(H, 0.0, 0.0, p_W=(0.0, 0.0, -50.0))
-    ap = Autopilot(vehicle=H)
-    ap.reset(t0.x)
-    step = math.radians(10.0)
-    ap.attitude_cmd_rad = ap.attitude_cmd_rad + np.array([step, 0.0, -2.0 * step])
-    x = t0.x.copy()
-    held, accs = [], []
-    for _ in range(7):
-        ap.fast_update(x)
-        held.append(ap.held_cmd[:3] - [t0.phi_rad, t0.theta_rad, t0.psi_rad])
-        accs.append(ap.fast_acc_cmd_rad_s2[0])
-    ramp = np.minimum(1.0, np.arange(1, 8) / 5.0)
-    np.testing.assert_allclose(np.array(held)[:, 0], step * ramp, atol=1e-12)
-    np.testing.assert_allclose(np.array(held)[:, 2], -2.0 * step * ramp, atol=1e-12)
-    w2 = AutopilotParams().attitude_ref_omega_rad_s ** 2
-    assert accs[0] == pytest.approx(w2 * step / 5.0, rel=1e-9)  # a fifth of the held jump
-    assert np.max(np.abs(np.diff([0.0, *accs]))) <= w2 * step / 5.0 * (1.0 + 1e-9)

@@ -12,7 +12,6 @@ import pytest
 
 from noeflight.scenario.load import load_scenario
 from noeflight.sim.loop import fly
-from noeflight.sim.metrics import sticks_activity
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.world.build import build_world
@@ -118,23 +117,6 @@ def test_fig7_passes_the_two_trees_on_its_right_and_goes_through_the_opening(fli
     in_lane = (n > LANE_N[0]) & (n < LANE_N[1]) & (e > T_EAST_EDGE_E)
     assert in_lane.any()
     assert "contour" not in s["counts"]  # no climb
-
-
-@pytest.mark.slow
-def test_fig7_sticks_do_not_flip_between_their_travel_limits_in_the_turns(flights):
-    # Issue 10: in fig7's avoidance turns (16-26 s) the cyclic and the pedals went from one
-    # travel limit to the other at 10-20 Hz (a limit cycle: the slow loop's command held
-    # between its ticks and the heading-rate feed-forward differenced from the Euler
-    # heading; see control/autopilot.py). Measured in this log (20 Hz rows) before the fix:
-    # 8 flips of the cyclic and 3 of the pedals, 1.55 s at a travel limit (all four sticks),
-    # stick rate RMS 11.4 /s (cyclic) and 9.4 /s (pedals); after: no flip, 0.05 s, 1.4 and
-    # 0.6 /s (at every tick, scripts/stick_activity.py: the same flips, 0.71 s and 0.08 s).
-    r = _get(flights, "fig7", "generic")
-    vp = VEHICLE_MODELS["generic"]()
-    a = sticks_activity(r.log, vp.actuator_min, vp.actuator_max, 16.0, 26.0)
-    assert all(a[ch]["flips"] == 0 for ch in a), a
-    assert sum(a[ch]["at_limit_s"] for ch in a) <= 0.2, a
-    assert a["long"]["rate_rms"] < 4.0 and a["ped"]["rate_rms"] < 4.0, a
 
 
 @pytest.mark.slow

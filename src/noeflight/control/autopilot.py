@@ -12,17 +12,6 @@ Eqs. 7-8), pass a critically damped attitude reference (which cannot overshoot t
 are tracked with rate and acceleration feed-forward, the actuator and flapping lags
 compensated. Measured max |bank| (Sec. IV fig6): 39.0 deg before, 30.2 deg after.
 
-Between slow-loop ticks the fast loop tracks the slow loop's attitude command through a
-first-order hold (design choice, ``fast_update``; issue 10): the command moves from the
-previous slow-loop command to the new one over one slow period instead of jumping at each
-tick. Held (a zero-order hold), each tick's jump reached the stick amplified: the roll and
-pitch jumps by the reference's acceleration (omega_r^2 x the jump within one fast step) and
-the lag compensation's high-frequency gain (n^2 = 9), the heading's directly through the
-fast loop's gains; and the heading-rate feed-forward, differenced from the Euler heading,
-alternated in sign at every tick (see ``slow_update``). In fig7's avoidance turns the cyclic
-and pedals went from one travel limit to the other at 10-20 Hz: 8 flips of the cyclic and 3
-of the pedals in 16-26 s, 0.7 s at a travel limit (``scripts/stick_activity.py``).
-
 Heading: in forward flight the force inverse's wind frame points the nose along the air
 velocity (zero sideslip); in hover it is commanded directly. ``PathCommand.heading_rad``
 (a hover-turn) moves the commanded hover heading towards it at ``hover_turn_rate_deg_s``;
@@ -38,7 +27,6 @@ Usage (the closed loop)::
 
 Everything a log needs is an attribute after each update: ``a_c_W``, ``a_d_W``, ``k``,
 ``envelope_case``, ``v_Hd_W``, ``attitude_cmd_rad`` (the clipped force-inverse command),
-``held_cmd`` (that command through the first-order hold, with the heading-rate feed-forward),
 ``attitude_ref`` and ``fast_att_cmd_rad`` (the reference the fast loop tracked),
 ``collective_cmd``, ``stick``, ...
 """
@@ -135,13 +123,6 @@ class Autopilot:
         # The fast loop's attitude reference (rows roll, pitch; columns angle, rate) and the
         # command it hands the fast loop (angle, rate, acceleration), fast_loop.py step 0.
         self.attitude_ref = np.zeros((2, 2))
-        # The first-order hold (fast_update): the command it starts from at a slow-loop tick
-        # (attitude, heading-rate feed-forward), the command it hands on, and the fast
-        # steps since that tick; and the reference frame's heading at the last tick.
-        self._hold_from = np.zeros(4)
-        self.held_cmd = np.zeros(4)  # phi, theta, psi (rad), heading-rate feed-forward (rad/s)
-        self._fast_steps = 0
-        self._chi_ref_prev = 0.0
         self.fast_att_cmd_rad = np.zeros(3)
         self.fast_rate_cmd_rad_s = np.zeros(3)
         self.fast_acc_cmd_rad_s2 = np.zeros(3)
@@ -159,8 +140,6 @@ class Autopilot:
         # the reference starts at rest on the current attitude, inside +-phi_max
         self.attitude_ref[0, 0] = min(max(phi, -self._phi_max), self._phi_max)
         self.attitude_ref[1, 0] = min(max(theta, -self._phi_max), self._phi_max)
-        self.held_cmd = np.array([phi, theta, psi, 0.0])
-        self._hold_from = self.held_cmd.copy()
         self.collective_cmd = float(x0[I_ACT + 2])
         d_long, d_lat, d_ped = scas_compiled(self._P, x0)
         act = x0[I_ACT : I_ACT + 4]
@@ -242,21 +221,11 @@ class Autopilot:
         if self._has_cmd:
             # Feed-forward of the heading rate only (the steady turn rate, which the fast
             # loop would otherwise lag by 2 zeta / omega_f); roll and pitch commands are
-            # steady in a steady turn. Bounded by the heading rate limit. It is the rate of
-            # the force inverse's reference frame (chi_ref: the track in forward flight, the
-            # hover heading in a hover), which turns smoothly with the velocity; in a steady
-            # turn it is the Euler heading's rate too. Not the difference of the attitude's
-            # Euler heading (as before issue 10): in a bank that heading also moves with the
-            # wind-axis pitch (psi ~ chi + alpha sin phi_W), which steps with every new a_c,
-            # and differenced over one slow period those steps were +-12 deg/s impulses of
-            # alternating sign (fig7, 16 s: 19, 32, 18, 31 deg/s at 20 Hz in a 23 deg/s turn).
-            r = _wrap(float(fi[7]) - self._chi_ref_prev) / self.dt_slow_s
+            # steady in a steady turn. Bounded by the heading rate limit.
+            r = _wrap(att[2] - self.attitude_cmd_rad[2]) / self.dt_slow_s
             r = min(max(r, -self._max_heading_rate), self._max_heading_rate)
             self.attitude_rate_ff_rad_s = np.array([0.0, 0.0, r])
         self._has_cmd = True
-        self._chi_ref_prev = float(fi[7])
-        self._hold_from = self.held_cmd.copy()  # the hold starts where it is
-        self._fast_steps = 0
         self.attitude_cmd_rad = att
         self.a_T_cmd_mps2 = float(fi[3])
         self.alpha_rad = float(fi[5])
@@ -267,22 +236,10 @@ class Autopilot:
     def fast_update(self, x: np.ndarray) -> np.ndarray:
         """Fast loop and kinematic inverse: the stick for the current attitude command."""
         p = self.params
-        # First-order hold (see the module doc): from where the held command was at the last
-        # slow-loop tick to the slow loop's command, over one slow period; the heading
-        # along the shorter way round. It delays a command by at most one slow period
-        # (0.05 s), half of it on average.
-        self._fast_steps += 1
-        frac = min(1.0, self._fast_steps * self._fast_period / self._slow_period)
-        src, held = self._hold_from, self.held_cmd
-        cmd = self.attitude_cmd_rad
-        held[0] = src[0] + frac * (cmd[0] - src[0])
-        held[1] = src[1] + frac * (cmd[1] - src[1])
-        held[2] = _wrap(src[2] + frac * _wrap(cmd[2] - src[2]))
-        held[3] = src[3] + frac * (self.attitude_rate_ff_rad_s[2] - src[3])
         attitude_reference_step(
             self.attitude_ref,
-            held[:3],
-            held[3],
+            self.attitude_cmd_rad,
+            self.attitude_rate_ff_rad_s[2],
             p.attitude_ref_omega_rad_s,
             self._ref_F,
             self.fast_att_cmd_rad,

@@ -1,10 +1,9 @@
 """Fast-time-scale controller and kinematic inverse (Sec. II.B, after the paper's Ref. 4).
 
 0. Attitude reference (design choice, not in the paper; ``attitude_reference_step``): the
-   roll and pitch commands of the force inverse (new every slow-loop period, already
-   clipped to +-phi_max, and passed on between slow-loop ticks through the autopilot's
-   first-order hold, ``Autopilot.fast_update``) pass through a critically damped
-   second-order model at ``omega_r``; it gives the fast loop a smooth command with its rate and
+   roll and pitch commands of the force inverse (steps every slow-loop period, already
+   clipped to +-phi_max by the autopilot) pass through a critically damped second-order
+   model at ``omega_r``; it gives the fast loop a smooth command with its rate and
    acceleration to feed forward. Critically damped (zeta = 1) because its impulse response
    is never negative: the reference is a weighted average of past commands and of its
    start, so it never leaves [-phi_max, phi_max] (an underdamped one overshoots a step).
@@ -14,8 +13,8 @@
    reference's acceleration fed forward:
    ``eta_dd = eta_dd_c + omega_f^2 (eta_c - eta) + 2 zeta_f omega_f (eta_dot_c - eta_dot)``,
    ``eta = (phi, theta, psi)``, the heading error wrapped to [-pi, pi). The heading command
-   is not filtered (only held, first order, by the autopilot): its rate feed-forward comes
-   from the autopilot (and its acceleration feed-forward is zero).
+   is not filtered: its rate feed-forward comes from the autopilot (and its acceleration
+   feed-forward is zero).
 2. The kinematic inverse: ``omega_B = E(phi, theta) eta_dot`` (``frames.euler_rates_to_body``)
    so ``omega_dot_B = E eta_dd + E_dot eta_dot``.
 3. The moment inverse of the helicopter model: Euler's equations give the control angular
