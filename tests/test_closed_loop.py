@@ -92,8 +92,9 @@ def test_log_has_the_named_columns_and_agrees_with_the_summary(gap_row):
     # The mode column carries the decision in force, as in the event kinds.
     modes = set(log.column("mode").to_pylist())
     assert modes <= {"direct", "turn_left", "turn_right", "hover_turn", "contour"}
-    # Route along east = 0: the cross track is |east|.
-    assert summary["max_cross_track_m"] == pytest.approx(np.max(np.abs(e)), abs=1e-9)
+    # Route along east = 0: the cross track is |east| (over every tick: at least the rows').
+    xt = np.max(np.abs(e))
+    assert xt - 1e-9 <= summary["max_cross_track_m"] == pytest.approx(xt, abs=0.01)
 
 
 @pytest.mark.slow
