@@ -9,7 +9,8 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from noeflight.sim.metrics import cross_track, summarise
+from noeflight.sim.flight_stats import FlightStats
+from noeflight.sim.metrics import cross_track, stick_activity, summarise
 from noeflight.sim.rates import RateError, RateSchedule
 from noeflight.sim.recorder import NUMERIC_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
@@ -40,25 +41,28 @@ def test_cross_track_against_hand_values():
     np.testing.assert_allclose(cross_track(n, e, route), [3.0, 0.0, 20.0, 4.0, 10.0])
 
 
-def _log(n_rows: int) -> dict[str, np.ndarray]:
-    t = np.arange(n_rows) * 0.05
-    log = {c: np.zeros(n_rows) for c in NUMERIC_COLUMNS}
-    log["t_s"] = t
-    log["north_m"] = 7.0 * t  # 7 m/s straight north
-    log["h_agl_m"] = np.full(n_rows, 4.0)
-    log["phi_deg"] = np.linspace(-10.0, 25.0, n_rows)
-    log["ac_d_mps2"] = np.full(n_rows, -9.0)
-    log["ac_n_mps2"] = np.full(n_rows, 3.0)
-    return log
-
-
 def test_summary_has_every_spec_key_and_hand_values():
-    log = _log(201)  # 10 s
+    stats = FlightStats(
+        ticks=1001,
+        distance_m=70.0,
+        mean_agl_m=4.0,
+        max_agl_m=4.5,
+        min_skid_agl_m=1.9,
+        mean_skid_agl_m=4.0 - 2.03,
+        max_cross_track_m=3.0,
+        max_bank_deg=25.0,
+        max_pitch_deg=8.0,
+        max_speed_mps=7.5,
+        max_accel_mps2=math.hypot(3.0, 9.0),
+        progress_m=69.0,
+    )
     events = [Event(0.0, "direct"), Event(3.0, "turn_left", "x"), Event(5.0, "direct")]
     s = summarise(
         scenario="x",
         outcome="reached",
-        log=log,
+        stats=stats,
+        mode_time_s={"direct": 8.0, "turn_left": 2.0},
+        route_length_m=75.0,
         events=events,
         min_clearance_m=2.5,
         flight_time_s=10.0,
@@ -69,10 +73,28 @@ def test_summary_has_every_spec_key_and_hand_values():
     assert s["distance_m"] == pytest.approx(70.0)
     assert s["max_bank_deg"] == pytest.approx(25.0)
     assert s["max_accel_mps2"] == pytest.approx(math.hypot(3.0, 9.0))
+    assert s["mode_time_s"] == {"direct": 8.0, "turn_left": 2.0}
+    assert s["contour_frac"] == 0.0
+    assert (s["route_length_m"], s["progress_m"]) == (75.0, 69.0)
     assert s["counts"] == {"direct": 2, "turn_left": 1}
     assert s["realtime_factor"] == pytest.approx(20.0)
     assert s["collided"] is False
     json.dumps(s)  # serialisable as it stands
+
+
+def test_stick_activity_counts_flips_time_at_the_limits_and_the_rate():
+    # 100 Hz: 0.2 s at +1, 0.1 s at -1 (a flip), 1 s in the middle, then +1 again 1.1 s after
+    # the last -1 (not a flip: slower than STICK_FLIP_WINDOW_S).
+    t = np.arange(200) * 0.01
+    s = np.zeros(200)
+    s[10:30] = 1.0
+    s[30:40] = -1.0
+    s[150:160] = 0.99  # within 2 % of the travel (2 x 0.02) of +1
+    a = stick_activity(t, s, -1.0, 1.0)
+    assert a["flips"] == 1
+    assert a["at_limit_s"] == pytest.approx(0.4)
+    rate = np.diff(s) / 0.01
+    assert a["rate_rms"] == pytest.approx(float(np.sqrt(np.mean(rate**2))))
 
 
 def test_recorder_grows_and_keeps_rows():
