@@ -247,3 +247,27 @@ def test_vfh_guidance_gives_the_paper_guidance_output():
     assert out.reference_ne == pytest.approx(
         (100.0 + 7.7 * GuidanceParams().reference_lookahead_s, 100.0)
     )
+
+
+def test_the_scenarios_bank_limit_sets_the_vfh_turn_radius():
+    # issue 11's bug: VfhGuidance built its own AutopilotParams(), so autopilot.phi_max_deg of
+    # the scenario never reached the VFH+ baseline's turning circles
+    import math as _m
+
+    from noeflight.scenario import load_scenario as _load
+    from noeflight.sim.loop import fly as _fly
+    from noeflight.sim.loop import prepare as _prepare
+
+    law = [("guidance.law", "vfh")]
+    s30 = _prepare(_load("fig7", law), sensor_threads=1)
+    s15 = _prepare(_load("fig7", [*law, ("autopilot.phi_max_deg", 15.0)]), sensor_threads=1)
+    g = 9.80665
+    assert s30.guidance._avoider.lat_accel_mps2 == pytest.approx(
+        g * _m.tan(_m.radians(30.0)), rel=1e-3
+    )
+    assert s15.guidance._avoider.lat_accel_mps2 == pytest.approx(
+        g * _m.tan(_m.radians(15.0)), rel=1e-3
+    )
+    a = _fly(_load("fig7", law), sensor_threads=1)
+    b = _fly(_load("fig7", [*law, ("autopilot.phi_max_deg", 15.0)]), sensor_threads=1)
+    assert not a.log.to_pandas().equals(b.log.to_pandas())

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from noeflight.control.command import PathCommand
+from noeflight.control.params import AutopilotParams
 from noeflight.guidance.altitude_profile import (
     AltitudeCommand,
     altitude_command,
@@ -405,6 +406,7 @@ def make_guidance(
     speed_mps: float,
     clearance_m: float,
     pilot: PilotParams | None = None,
+    autopilot: AutopilotParams | None = None,
 ) -> _GuidanceBase:
     """The guidance for ``params.law``: "paper" -> ``Guidance``, "contour-only" ->
     ``ContourOnlyGuidance``, "vfh" -> ``noeflight.guidance.vfh.VfhGuidance`` (the baseline)."""
@@ -420,5 +422,6 @@ def make_guidance(
         # The VFH+ baseline (docs/campaigns.md). Imported here: vfh.py imports this module.
         from noeflight.guidance.vfh import VfhGuidance
 
-        return VfhGuidance(params, body, route, speed_mps, clearance_m)
+        # the scenario's autopilot: the envelope's bank limit sets VFH+'s turn radius
+        return VfhGuidance(params, body, route, speed_mps, clearance_m, autopilot=autopilot)
     raise ValueError(f"unknown guidance law {params.law!r}; known: {', '.join(KNOWN_LAWS)}")

@@ -213,6 +213,7 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
         scenario.flight.speed_mps,
         scenario.flight.clearance_m,
         pilot=scenario.pilot_params(),
+        autopilot=ap,
     )
     safety = None
     if gp.safety_layer:
