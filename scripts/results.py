@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from noeflight.campaign.report import fmt_rate
+from noeflight.campaign.report import fmt_rate, gate_table
 from noeflight.campaign.rows import RESULTS_FILE, STATUS_OK
 from noeflight.campaign.stats import Rate, case_stats
 
@@ -74,18 +74,9 @@ def folder_section(folder: Path) -> list[str]:
             f"({_upper(g.collided)}) | {fmt_rate(g.near_miss)} | {fmt_rate(g.contour)} | "
             f"{_m(med)} / {_m(p5)} | {_m(g.mean_agl_m)} | {_m(ft)} |"
         )
-    gated = [g for g in stats if g.gates]
-    if gated:
-        lines += [
-            "",
-            "| case | gate | crossed | crossed above its height |",
-            "| --- | --- | --- | --- |",
-        ]
-        for g in gated:
-            for gr in g.gates:
-                above = "-" if gr.above is None else fmt_rate(gr.above)
-                label = g.label.replace("|", "\\|")
-                lines.append(f"| {label} | `{gr.gate}` | {fmt_rate(gr.crossed)} | {above} |")
+    table = gate_table(stats)
+    if table:
+        lines += ["", *table]
     return [*lines, ""]
 
 

@@ -98,3 +98,21 @@ def test_database_geometry_that_cannot_work_is_refused(override, words):
     with pytest.raises(ScenarioError) as e:
         load_scenario("fig7", [override])
     assert any(words in line and "database." in line for line in e.value.problems)
+
+
+def test_the_paper_law_takes_its_reference_point_as_the_key_says():
+    from noeflight.guidance.guidance import Guidance
+    from noeflight.vehicle.geometry import body_shape
+    from noeflight.vehicle.params import VEHICLE_MODELS
+
+    body = body_shape(VEHICLE_MODELS["generic"]())
+    p = (10.0, 10.0)  # 10 m off the first leg
+    for reading, from_position in (("route", False), ("position", True)):
+        g = Guidance(dataclasses.replace(P, reference_from=reading), body, ROUTE, 7.7, 3.0)
+        look = 7.7 * P.reference_lookahead_s
+        want = reference_point(
+            ROUTE, p, look, P.far_off_route_m, window_m=P.progress_window_m,
+            from_position=from_position,
+        )  # fmt: skip
+        assert g._reference(p).point_ne == pytest.approx(want.point_ne)
+    assert math.dist(g._reference(p).point_ne, p) == pytest.approx(7.7 * P.reference_lookahead_s)

@@ -97,6 +97,27 @@ def rich_table(stats: list[GroupStats], title: str, width: int | None = None):
     return Group(t, legend)
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")  # a Markdown table cell
+
+
+def gate_table(stats: list[GroupStats]) -> list[str]:
+    """The Markdown rows of each case's gate rates (none when no case has a gate)."""
+    rows = [
+        f"| {_cell(g.label)} | {gr.gate} | {fmt_rate(gr.crossed)} | "
+        f"{'-' if gr.above is None else fmt_rate(gr.above)} |"
+        for g in stats
+        for gr in g.gates
+    ]
+    if not rows:
+        return []
+    return [
+        "| case | gate | crossed | crossed above its height |",
+        "| --- | --- | --- | --- |",
+        *rows,
+    ]
+
+
 def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1) -> str:
     lines = [f"{'#' * level} {title}", ""]
     if note:
@@ -104,7 +125,7 @@ def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1
     lines.append("| " + " | ".join(HEADERS) + " |")
     lines.append("| " + " | ".join("---" for _ in HEADERS) + " |")
     for g in stats:
-        cells = [c.replace("|", "\\|") for c in row_cells(g)]
+        cells = [_cell(c) for c in row_cells(g)]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
@@ -113,19 +134,9 @@ def markdown(stats: list[GroupStats], title: str, note: str = "", level: int = 1
         "Near miss: the body came within 1.5 m of the world at least once (summary near_misses).",
         "",
     ]
-    gated = [g for g in stats if g.gates]
-    if gated:
-        lines += [
-            f"{'#' * (level + 1)} Gates",
-            "",
-            "| case | gate | crossed | crossed above its height |",
-            "| --- | --- | --- | --- |",
-        ]
-        for g in gated:
-            for gr in g.gates:
-                above = "-" if gr.above is None else fmt_rate(gr.above)
-                label = g.label.replace("|", "\\|")
-                lines.append(f"| {label} | {gr.gate} | {fmt_rate(gr.crossed)} | {above} |")
+    table = gate_table(stats)
+    if table:
+        lines += [f"{'#' * (level + 1)} Gates", "", *table]
         lines += [
             "",
             "A gate's rate: the flights that crossed its segment at least once (summary gates); "

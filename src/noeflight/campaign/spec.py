@@ -131,6 +131,15 @@ def _resolve_source(text: str, spec_dir: Path, where: str, problems: list[str]) 
     return str(p.resolve())
 
 
+def _key_problem(key: str, verb: str) -> str:
+    """Why ``key`` cannot be swept or set in a spec ("" when it can)."""
+    if not _SET_KEY.match(key):
+        return "not a key in the --set syntax (like region[0].count)"
+    if key == FILE_KEY or key in ("seed", "name"):
+        return f"cannot be {verb} (seeds come from flights_per_case)"
+    return ""
+
+
 def _scalar_ok(v: object) -> bool:
     if isinstance(v, bool | int | str):
         return True
@@ -223,11 +232,9 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
         raw_sweep = {}
     for key, vals in raw_sweep.items():
         where = f"{fname}: sweep.{json.dumps(key)}"
-        if not _SET_KEY.match(key):
-            problems.append(f"{where}: not a key in the --set syntax (like region[0].count)")
-            continue
-        if key == FILE_KEY or key in ("seed", "name"):
-            problems.append(f"{where}: cannot be swept (seeds come from flights_per_case)")
+        why = _key_problem(key, "swept")
+        if why:
+            problems.append(f"{where}: {why}")
             continue
         if not isinstance(vals, list) or not vals:
             problems.append(f"{where}: must be a non-empty list of values")
@@ -251,10 +258,9 @@ def parse_spec(raw: dict, path: Path) -> CampaignSpec:
         raw_set = {}
     for key, val in raw_set.items():
         where = f"{fname}: set.{json.dumps(key)}"
-        if not _SET_KEY.match(key):
-            problems.append(f"{where}: not a key in the --set syntax (like region[0].count)")
-        elif key == FILE_KEY or key in ("seed", "name"):
-            problems.append(f"{where}: cannot be set here (seeds come from flights_per_case)")
+        why = _key_problem(key, "set here")
+        if why:
+            problems.append(f"{where}: {why}")
         elif key in raw_sweep:
             problems.append(f"{where}: is swept too; give it in one place")
         elif not (_scalar_ok(val) or (isinstance(val, list) and val and all(map(_scalar_ok, val)))):

@@ -298,6 +298,16 @@ class Guidance(_GuidanceBase):
             self._selector = PathSelector(self.params, self.half_width_m)
         self._selector.reset()
         self._pilot = None if self.pilot is None else PilotGate(self.pilot, self.dt_s)
+        # the declined search's parameters: the sector widened to the pilot's
+        self._declined = (
+            None
+            if self.pilot is None
+            else dataclasses.replace(
+                self.params,
+                max_deviation_deg=self.pilot.decline_deviation_deg,
+                search_envelope_deg=180.0,
+            )
+        )
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         P = self.params
@@ -309,15 +319,11 @@ class Guidance(_GuidanceBase):
         sel = self._selector.update(rmap, p_ne, ref.point_ne, psi_rad, chi)
         pilot_events: tuple[tuple[str, str], ...] = ()
         if self._pilot is not None:
-            wide = dataclasses.replace(
-                P,
-                max_deviation_deg=self.pilot.decline_deviation_deg,
-                search_envelope_deg=180.0,
-            )
 
-            def search() -> Selection:
+            def search() -> Selection:  # called only once the pilot has declined
                 return select_path(rmap, p_ne, ref.point_ne, psi_rad, chi, None,
-                                   self.half_width_m, wide, hover_turn_allowed=False)  # fmt: skip
+                                   self.half_width_m, self._declined,
+                                   hover_turn_allowed=False)  # fmt: skip
 
             alerted = self._pilot.alert_t is not None  # this blockage's alert already given
             sel, pilot_events = self._pilot.gate(sel, p_ne, search)

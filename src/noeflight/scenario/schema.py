@@ -445,6 +445,16 @@ class Pole(_Model):
     radius_m: PoleRadius = POLE_RADIUS_M  # type: ignore[valid-type]
 
 
+def _segment_with_length(model: Any, what: str) -> Any:
+    """A ``from`` - ``to`` segment (a wire, a gate) must have a length."""
+    problems = _Problems()
+    a, b = model.from_, model.to
+    if math.hypot(b[0] - a[0], b[1] - a[1]) <= GEOMETRY_EPS_M:
+        problems.add(("to",), f"must differ from `from` (a {what} of length 0)", b)
+    problems.raise_if_any(what.capitalize())
+    return model
+
+
 class Wire(_Model):
     from_: Point = Field(alias="from")  # `from` is a Python keyword
     to: Point
@@ -453,11 +463,7 @@ class Wire(_Model):
 
     @model_validator(mode="after")
     def _not_degenerate(self) -> Wire:
-        problems = _Problems()
-        if math.hypot(self.to[0] - self.from_[0], self.to[1] - self.from_[1]) <= GEOMETRY_EPS_M:
-            problems.add(("to",), "must differ from `from` (a wire of length 0)", self.to)
-        problems.raise_if_any("Wire")
-        return self
+        return _segment_with_length(self, "wire")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -825,11 +831,7 @@ class Gate(_Model):
 
     @model_validator(mode="after")
     def _not_degenerate(self) -> Gate:
-        problems = _Problems()
-        if math.hypot(self.to[0] - self.from_[0], self.to[1] - self.from_[1]) <= GEOMETRY_EPS_M:
-            problems.add(("to",), "must differ from `from` (a gate of length 0)", self.to)
-        problems.raise_if_any("Gate")
-        return self
+        return _segment_with_length(self, "gate")
 
 
 # ---------------------------------------------------------------------------------------------

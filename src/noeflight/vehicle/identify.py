@@ -60,6 +60,7 @@ from noeflight.vehicle import jsbsim_plant as jp
 from noeflight.vehicle.linearize import BODY_NAMES, RIGID_BODY, linearize_body
 from noeflight.vehicle.params import DERIVATIVE_NAMES, HelicopterParams, generic_helicopter
 from noeflight.vehicle.state import COLL, LAT, LONG, N_STICK, PED, make_state
+from noeflight.vehicle.trim import newton
 
 IDENT_VERSION = 1  # bump when the procedure below changes: the cache is keyed on it
 SPEEDS_KT = (0.0, 20.0, 40.0)  # the (and the data sheet's) trim speeds
@@ -151,22 +152,14 @@ def trim(plant, speed_mps: float, heading_rad: float, p_W, z0=None) -> Trim:
             z0 = np.array([*hover.stick, hover.phi_rad, hover.theta_rad])
         else:
             z0 = np.array([0.0, 0.0, 0.55, 0.0, 0.0, 0.0])
-    z = np.array(z0, dtype=float)
-    res = _residual(plant, z, v_W, heading_rad, p_W)
-    for _ in range(TRIM_MAX_ITER):
-        if np.max(np.abs(res)) < TRIM_TOL:
-            break
-        J = np.empty((6, 6))
-        for j in range(6):
-            dz = np.zeros(6)
-            dz[j] = TRIM_JACOBIAN_STEP
-            J[:, j] = (
-                _residual(plant, z + dz, v_W, heading_rad, p_W)
-                - _residual(plant, z - dz, v_W, heading_rad, p_W)
-            ) / (2.0 * TRIM_JACOBIAN_STEP)
-        z = z - np.linalg.solve(J, res)
-        res = _residual(plant, z, v_W, heading_rad, p_W)
-    else:
+    z, res, converged = newton(
+        lambda z: _residual(plant, z, v_W, heading_rad, p_W),
+        z0,
+        TRIM_TOL,
+        TRIM_MAX_ITER,
+        TRIM_JACOBIAN_STEP,
+    )
+    if not converged:
         raise IdentificationError(
             f"JSBSim trim at {speed_mps:.2f} m/s did not converge "
             f"(residual {np.max(np.abs(res)):.2e})"

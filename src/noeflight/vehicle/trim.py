@@ -42,6 +42,26 @@ TRIM_MAX_ITER = 50
 JACOBIAN_STEP = 1e-6  # central differences on actuator positions and angles (rad)
 
 
+def newton(residual, z0, tol: float, max_iter: int, step: float):
+    """Newton's method on ``residual(z)`` (n equations in n unknowns) with a central-difference
+    Jacobian of ``step``: ``(z, residual(z), converged)``, converged when max |residual| < tol
+    within ``max_iter`` steps. The trims of both plants use it."""
+    z = np.array(z0, dtype=float)
+    n = len(z)
+    res = residual(z)
+    for _ in range(max_iter):
+        if np.max(np.abs(res)) < tol:
+            return z, res, True
+        J = np.empty((len(res), n))
+        for j in range(n):
+            dz = np.zeros(n)
+            dz[j] = step
+            J[:, j] = (residual(z + dz) - residual(z - dz)) / (2.0 * step)
+        z = z - np.linalg.solve(J, res)
+        res = residual(z)
+    return z, res, bool(np.max(np.abs(res)) < tol)
+
+
 class TrimError(ValueError):
     """No trim found, or the trim needs more than the actuators' travel."""
 
@@ -100,22 +120,15 @@ def trim(
     phi0, theta0 = params.hover_trim_attitude()
     coll0 = (params.theta0_ref_rad - params.coll_bias_rad) / params.coll_gain_rad
     ped0 = (params.tr_bias_rad - params.theta_tr_ref_rad) / params.ped_gain_rad
-    z = np.array([0.0, 0.0, coll0, ped0, phi0, theta0])
-    res = _residual(P_off, z, v_W, heading_rad, p_W)
-    for _ in range(TRIM_MAX_ITER):
-        if np.max(np.abs(res)) < TRIM_TOL:
-            break
-        J = np.empty((6, 6))
-        for j in range(6):
-            dz = np.zeros(6)
-            dz[j] = JACOBIAN_STEP
-            J[:, j] = (
-                _residual(P_off, z + dz, v_W, heading_rad, p_W)
-                - _residual(P_off, z - dz, v_W, heading_rad, p_W)
-            ) / (2.0 * JACOBIAN_STEP)
-        z = z - np.linalg.solve(J, res)
-        res = _residual(P_off, z, v_W, heading_rad, p_W)
-    else:
+    z0 = np.array([0.0, 0.0, coll0, ped0, phi0, theta0])
+    z, res, converged = newton(
+        lambda z: _residual(P_off, z, v_W, heading_rad, p_W),
+        z0,
+        TRIM_TOL,
+        TRIM_MAX_ITER,
+        JACOBIAN_STEP,
+    )
+    if not converged:
         raise TrimError(
             f"trim at {speed_mps:.2f} m/s did not converge (residual {np.max(np.abs(res)):.2e})"
         )
