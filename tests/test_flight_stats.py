@@ -53,7 +53,7 @@ def test_gather_tick_against_hand_values():
     # Flat ground at 2 m; a square route returning to its start; three states.
     tr = FlatTerrain(2.0).repr()
     route = PreparedRoute.of([(0, 0), (100, 0), (100, 100), (0, 100), (0, 0)])
-    acc = new_accumulator()
+    acc = new_accumulator(0.5)  # states 0.5 s apart
     states = [
         (_state(0.0, 0.0, 5.0), (0.0, 0.0, 0.0)),
         (_state(30.0, 4.0, 7.0, v=(3.0, 4.0, 0.0), roll_deg=-20.0), (3.0, 0.0, -9.0)),
@@ -75,12 +75,14 @@ def test_gather_tick_against_hand_values():
     assert st.max_accel_mps2 == pytest.approx(math.hypot(3.0, 9.0))
     # progress: 60 m along the first leg, although (0, 0) is also the route's end
     assert st.progress_m == pytest.approx(60.0)
+    # jerk: accelerations (6, 8, 0) then (18, -8, 0) m/s^2 over 0.5 s, one jerk (24, -32, 0)
+    assert st.rms_jerk_mps3 == pytest.approx(40.0)
 
 
 def test_progress_does_not_jump_to_the_end_of_a_route_that_returns_to_its_start():
     tr = FlatTerrain(0.0).repr()
     route = PreparedRoute.of([(0, 0), (100, 0), (100, 100), (0, 0)])
-    acc = new_accumulator()
+    acc = new_accumulator(0.01)
     a_c = np.zeros(3)
     path = [(0.0, 0.5), (50.0, 0.0), (100.0, 0.0), (100.0, 100.0), (50.0, 50.0), (0.5, 0.0)]
     got = []

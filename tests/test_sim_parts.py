@@ -54,6 +54,7 @@ def test_summary_has_every_spec_key_and_hand_values():
         max_pitch_deg=8.0,
         max_speed_mps=7.5,
         max_accel_mps2=math.hypot(3.0, 9.0),
+        rms_jerk_mps3=1.5,
         progress_m=69.0,
     )
     events = [Event(0.0, "direct"), Event(3.0, "turn_left", "x"), Event(5.0, "direct")]
@@ -72,6 +73,7 @@ def test_summary_has_every_spec_key_and_hand_values():
     assert SPEC_SUMMARY_KEYS <= set(s)
     assert s["distance_m"] == pytest.approx(70.0)
     assert s["max_bank_deg"] == pytest.approx(25.0)
+    assert s["rms_jerk_mps3"] == 1.5
     assert s["max_accel_mps2"] == pytest.approx(math.hypot(3.0, 9.0))
     assert s["mode_time_s"] == {"direct": 8.0, "turn_left": 2.0}
     assert s["contour_frac"] == 0.0

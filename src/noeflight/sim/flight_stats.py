@@ -5,7 +5,9 @@ as 0.1 Hz); the summary's figures are not taken from them. ``gather_tick`` is ca
 base tick on the state the plant is in (and once more on the state a flight ends in when it
 reaches its goal) and folds it into one accumulator array with the named layout below:
 distance flown, height above the true ground (mean, max; the skids' least), largest
-cross-track distance, bank, pitch, ground speed, commanded acceleration, and the progress
+cross-track distance, bank, pitch, ground speed, commanded acceleration, the RMS jerk of
+the centre of gravity (ride: the second difference of its velocity over the base tick), and
+the progress
 along the route that "reached" is judged by.
 
 Progress along the route (the guidance's definition, ``guidance.reference_point``): the
@@ -41,14 +43,23 @@ FS_ACCEL_MAX = 9  # largest |a_c| commanded (m/s^2, Eq. 5 after the envelope)
 FS_PROGRESS = 10  # progress along the route (m of arc length)
 FS_PREV_N = 11  # the last state's position (for the distance)
 FS_PREV_E = 12
-N_FS = 13
+FS_DT = 13  # the base tick (s): every gathered state is one tick after the one before
+FS_PREV_V = 14  # the last state's velocity in W (3), for the acceleration
+FS_PREV_A = 17  # the last acceleration in W (3), for the jerk (NaN until two differences)
+FS_JERK_SQ = 20  # sum of |jerk|^2 over the ticks that have one ((m/s^3)^2)
+FS_JERK_N = 21  # ticks with a jerk
+N_FS = 22
 
 
-def new_accumulator() -> np.ndarray:
+def new_accumulator(dt_s: float) -> np.ndarray:
+    """An empty accumulator for states gathered every ``dt_s`` seconds (the base tick)."""
     acc = np.zeros(N_FS)
     acc[FS_AGL_MAX] = -math.inf
     acc[FS_SKID_AGL_MIN] = math.inf
     acc[FS_PREV_N] = math.nan
+    acc[FS_DT] = dt_s
+    acc[FS_PREV_V] = math.nan
+    acc[FS_PREV_A] = math.nan
     return acc
 
 
@@ -119,6 +130,24 @@ def gather_tick(acc, x, a_c, tkind, tfp, twaves, tgrid, skid_below_m, route_w, s
     acc[FS_PITCH_MAX] = max(acc[FS_PITCH_MAX], abs(euler[1]))
     v0, v1, v2 = x[I_V], x[I_V + 1], x[I_V + 2]
     acc[FS_SPEED_MAX] = max(acc[FS_SPEED_MAX], math.sqrt(v0 * v0 + v1 * v1 + v2 * v2))
+    # ride: the CG's jerk in W, the second difference of the velocity over the base tick
+    if not math.isnan(acc[FS_PREV_V]):
+        dt = acc[FS_DT]
+        a0 = (v0 - acc[FS_PREV_V]) / dt
+        a1 = (v1 - acc[FS_PREV_V + 1]) / dt
+        a2 = (v2 - acc[FS_PREV_V + 2]) / dt
+        if not math.isnan(acc[FS_PREV_A]):
+            j0 = (a0 - acc[FS_PREV_A]) / dt
+            j1 = (a1 - acc[FS_PREV_A + 1]) / dt
+            j2 = (a2 - acc[FS_PREV_A + 2]) / dt
+            acc[FS_JERK_SQ] += j0 * j0 + j1 * j1 + j2 * j2
+            acc[FS_JERK_N] += 1.0
+        acc[FS_PREV_A] = a0
+        acc[FS_PREV_A + 1] = a1
+        acc[FS_PREV_A + 2] = a2
+    acc[FS_PREV_V] = v0
+    acc[FS_PREV_V + 1] = v1
+    acc[FS_PREV_V + 2] = v2
     acc[FS_ACCEL_MAX] = max(
         acc[FS_ACCEL_MAX], math.sqrt(a_c[0] * a_c[0] + a_c[1] * a_c[1] + a_c[2] * a_c[2])
     )
@@ -142,6 +171,7 @@ class FlightStats:
     max_speed_mps: float
     max_accel_mps2: float
     progress_m: float
+    rms_jerk_mps3: float  # root mean square of |jerk| of the CG (ride); 0 under three states
 
     @staticmethod
     def of(acc: np.ndarray, skid_below_m: float) -> FlightStats:
@@ -160,6 +190,9 @@ class FlightStats:
             max_speed_mps=float(acc[FS_SPEED_MAX]),
             max_accel_mps2=float(acc[FS_ACCEL_MAX]),
             progress_m=float(acc[FS_PROGRESS]),
+            rms_jerk_mps3=(
+                math.sqrt(acc[FS_JERK_SQ] / acc[FS_JERK_N]) if acc[FS_JERK_N] > 0 else 0.0
+            ),
         )
 
 

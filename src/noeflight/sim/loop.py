@@ -335,7 +335,7 @@ class _FlightLoop:
         window = float(sc.guidance_params().progress_window_m)
         tr = world.terrain.repr()
         skid = float(body.skid_below_cg_m)
-        stats = new_accumulator()
+        stats = new_accumulator(dt)
         no_accel = np.zeros(3)
         x = heli.x
         gather_tick(stats, x, no_accel, tr.kind, tr.fp, tr.waves, tr.grid,

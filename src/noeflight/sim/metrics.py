@@ -60,6 +60,7 @@ def summarise(
         "max_pitch_deg": stats.max_pitch_deg,
         "max_speed_mps": stats.max_speed_mps,
         "max_accel_mps2": stats.max_accel_mps2,
+        "rms_jerk_mps3": stats.rms_jerk_mps3,
         "mode_time_s": {k: round(v, 6) for k, v in sorted(mode_time_s.items())},
         "contour_frac": mode_time_s.get("contour", 0.0) / flown if flown > 0.0 else 0.0,
         "events": [ev.to_dict() for ev in events],
