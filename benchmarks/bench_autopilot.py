@@ -5,7 +5,7 @@ Prints
   fast loop, the slow loop + force inverse (run at 20 Hz: reported per call), and the RK4
   plant step;
 - the open-air demonstration flight (sim.openair.fly_demo, logging included): simulated
-  seconds per wall second. Target (issue 2): >= 300x real time.
+  seconds per wall second. Target: >= 300x real time.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """`noe fly` as a whole process against its loop, and the guidance cycle on steep hills.
 
-Issue 15. Printed, each as a ratio of two things measured in this run, back to back:
+Printed, each as a ratio of two things measured in this run, back to back:
 
 - ``noe fly fig6`` timed from outside (a fresh process: imports, world, flight, pictures,
   report) against the loop alone (the same process's ``summary.json``: wall time less the

@@ -1,4 +1,4 @@
-"""Where the time of a closed-loop ``fig6`` flight goes (issue 4, "Speed").
+"""Where the time of a closed-loop ``fig6`` flight goes.
 
 Flies the built-in fig6 (300 trees on hills, ~1 km, the paper's 128 x 128 sensor at 10 Hz)
 through ``noeflight.sim.loop.fly`` and prints, per flight: the real-time factor of the whole

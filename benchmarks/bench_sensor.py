@@ -4,7 +4,7 @@ Run: ``.venv/bin/python benchmarks/bench_sensor.py``. Prints, per configuration,
 (and minimum) time of one sensor frame (rotation + cast + points to W), of embreex alone on
 the same rays (the same run, interleaved pair by pair), their ratio, one database fusion of
 the frame's points, and one database shift.
-Targets (issue 3): frame within 15 % of embreex alone; a fusion under 0.3 ms.
+Targets: frame within 15 % of embreex alone; a fusion under 0.3 ms.
 
 The scene is the world engineer's ``build_world`` on a scenario of 300 random trees on 8 m
 hills (``FIG6_LIKE``); without ``noeflight.world``, triangles built here (hills as a 2.5 m
@@ -95,7 +95,7 @@ def median_us(samples) -> float:
 
 
 def packet_vs_embreex(world, scene, poses, prm) -> None:
-    """Issue 15: the packet caster (rtcIntersect16 from a compiled loop) against embreex
+    """The packet caster (rtcIntersect16 from a compiled loop) against embreex
     (rtcIntersect1 per ray) on the very rays of each frame, one core, pair by pair; and the
     largest difference of their distances over every ray of every frame (goal <= 1e-4 m)."""
     if getattr(world, "ray_caster", None) != "packet":

@@ -1,4 +1,4 @@
-"""Fuzz the inputs of ``noe check``, ``noe fly`` and ``noe campaign`` (issue 10).
+"""Fuzz the inputs of ``noe check``, ``noe fly`` and ``noe campaign``.
 
 A seeded mutator over the built-in scenarios and the example campaign specs: each mutation
 replaces one value with an extreme or a wrong-typed one (in the file or through ``--set``),

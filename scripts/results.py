@@ -1,15 +1,19 @@
 #!/usr/bin/env python
-"""docs/results.md from campaign folders (issue 12, item 6): the evidence, as rates.
+"""docs/results.md from campaign folders: the evidence, as rates.
 
     .venv/bin/python scripts/results.py noe-out/fig7-family noe-out/fig8-family ... \\
         --out docs/results.md
 
 For each folder (a `noe campaign` output: its results.parquet and spec.toml's name), one
-table of its cases: flights, reached, collided, near miss, contour (each a rate with its
-95 % Wilson interval), minimum clearance (median and 5th percentile over flights), mean height
-above ground, flight time; then each gate's crossing rate with its interval. The page names
-the command and the commit that made it, so it can be made again. Nothing is tuned here: the
-folders hold what the campaigns flew.
+table of its cases: flights, reached, collided, near miss, contour, hover-turn (each a rate
+with its 95 % Wilson interval), minimum clearance (median and 5th percentile over flights),
+mean height above ground (exposure), flight time, path length over the route's, largest bank
+and pitch, RMS jerk (ride; medians over flights); then each gate's crossing rate with its
+interval. A folder that sweeps a random region's density and the speed (the forest battery)
+also gets, per law, grids of success and exposure over spacing x speed, as tables and as one
+PNG heat map per law (written beside the page, in ``results/``). The page names the command
+and the commit that made it, so it can be made again. Nothing is tuned here: the folders hold
+what the campaigns flew.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import pyarrow.parquet as pq
 from noeflight.campaign.report import fmt_rate, gate_table
 from noeflight.campaign.rows import RESULTS_FILE, STATUS_OK
 from noeflight.campaign.stats import Rate, case_stats
+from noeflight.scenario.families import ROTOR_RADIUS_M
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -51,14 +56,37 @@ def _upper(r: Rate) -> str:
     return "-" if r.n == 0 else f"{100 * r.interval[1]:.1f} %"
 
 
-def folder_section(folder: Path) -> list[str]:
+def _median(rows: list[dict], key: str, scale=None) -> float:
+    v = np.array([r.get(key, math.nan) for r in rows], dtype=float)
+    if scale is not None:
+        v = v * scale
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if v.size else math.nan
+
+
+def _path_ratio(rows: list[dict]) -> float:
+    """Mean over the reached flights of the path flown over the route's length."""
+    v = [
+        r["distance_m"] / r["route_length_m"]
+        for r in rows
+        if r.get("outcome") == "reached" and r.get("route_length_m")
+    ]
+    return float(np.mean(v)) if v else math.nan
+
+
+def _hover_turn_rate(rows: list[dict]) -> Rate:
+    return Rate(sum(1 for r in rows if (r.get("counts_hover_turn") or 0) > 0), len(rows))
+
+
+def folder_section(folder: Path, out_dir: Path) -> list[str]:
     rows = pq.read_table(folder / RESULTS_FILE).to_pylist()
     name = folder.name
     lines = [f"## {name}", "", f"`{folder}`: {len(rows)} flights.", ""]
     lines += [
-        "| case | flights | reached | collided (upper 95 %) | near miss | contour | "
-        "min clearance m, median / 5 % | mean AGL m | flight time s |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| case | flights | reached | collided (upper 95 %) | near miss | contour | hover-turn | "
+        "min clearance m, median / 5 % | mean AGL m | flight time s | path / route | "
+        "max bank / pitch deg | RMS jerk m/s^3 |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     stats = case_stats(rows)
     for g in stats:
@@ -72,12 +100,117 @@ def folder_section(folder: Path) -> list[str]:
         lines.append(
             f"| {label} | {g.flights} | {fmt_rate(g.reached)} | {fmt_rate(g.collided)} "
             f"({_upper(g.collided)}) | {fmt_rate(g.near_miss)} | {fmt_rate(g.contour)} | "
-            f"{_m(med)} / {_m(p5)} | {_m(g.mean_agl_m)} | {_m(ft)} |"
+            f"{fmt_rate(_hover_turn_rate(ok))} | {_m(med)} / {_m(p5)} | {_m(g.mean_agl_m)} | "
+            f"{_m(ft)} | {_m(_path_ratio(ok))} | {_m(_median(ok, 'max_bank_deg'))} / "
+            f"{_m(_median(ok, 'max_pitch_deg'))} | {_m(_median(ok, 'rms_jerk_mps3'))} |"
         )
     table = gate_table(stats)
     if table:
         lines += ["", *table]
+    if rows and DENSITY_KEY in rows[0] and SPEED_KEY in rows[0]:
+        lines += ["", *grid_section(name, rows, out_dir)]
     return [*lines, ""]
+
+
+DENSITY_KEY = "region[0].density_per_ha"
+SPEED_KEY = "flight.speed_kt"
+LAW_KEY = "guidance.law"
+
+
+def spacing_diameters(density_per_ha: float) -> float:
+    """The mean spacing of a random forest (100 / sqrt(n) m) in rotor diameters."""
+    return 100.0 / math.sqrt(density_per_ha) / (2.0 * ROTOR_RADIUS_M)
+
+
+def _grid(rows, densities, speeds, value):
+    out = np.full((len(densities), len(speeds)), math.nan)
+    for i, d in enumerate(densities):
+        for j, v in enumerate(speeds):
+            cell = [
+                r
+                for r in rows
+                if r[DENSITY_KEY] == d and r[SPEED_KEY] == v and r.get("status") == STATUS_OK
+            ]
+            if cell:
+                out[i, j] = value(cell)
+    return out
+
+
+def grid_section(name: str, rows: list[dict], out_dir: Path) -> list[str]:
+    """Success and exposure over spacing x speed, per law: tables and one heat map per law."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    densities = sorted({r[DENSITY_KEY] for r in rows}, reverse=True)  # tight first
+    speeds = sorted({r[SPEED_KEY] for r in rows})
+    laws = sorted({r.get(LAW_KEY, "paper") for r in rows}) if LAW_KEY in rows[0] else [None]
+    lines = [f"### {name}: success and exposure over spacing x speed", ""]
+    head = "| spacing (D) | trees/ha | " + " | ".join(f"{v:g} kt" for v in speeds) + " |"
+    rule = "| --- | --- |" + " --- |" * len(speeds)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for law in laws:
+        sub = [r for r in rows if law is None or r.get(LAW_KEY) == law]
+        reached = _grid(
+            sub,
+            densities,
+            speeds,
+            lambda c: Rate(sum(r["outcome"] == "reached" for r in c), len(c)),
+        )
+        agl = _grid(sub, densities, speeds, lambda c: float(np.mean([r["mean_agl_m"] for r in c])))
+        title = f"law = {law}" if law else "as specified"
+        lines += [
+            f"{title}: reached, with its 95 % interval; then mean height above ground (m)",
+            "",
+            head,
+            rule,
+        ]
+        for i, d in enumerate(densities):
+            cells = " | ".join(fmt_rate(x) if isinstance(x, Rate) else "-" for x in reached[i])
+            lines.append(f"| {spacing_diameters(d):.1f} | {d:g} | {cells} |")
+        lines += ["", head, rule]
+        for i, d in enumerate(densities):
+            cells = " | ".join(_m(x) for x in agl[i])
+            lines.append(f"| {spacing_diameters(d):.1f} | {d:g} | {cells} |")
+        lines.append("")
+        succ = np.array(
+            [
+                [x.k / x.n if isinstance(x, Rate) and x.n else math.nan for x in row]
+                for row in reached
+            ]
+        )
+        fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.4), constrained_layout=True)
+        for ax, grid, label, cmap, lim in (
+            (axes[0], 100.0 * succ, "reached %", "RdYlGn", (0.0, 100.0)),
+            (axes[1], agl, "mean height above ground (m)", "viridis", (None, None)),
+        ):
+            im = ax.imshow(grid, cmap=cmap, vmin=lim[0], vmax=lim[1], aspect="auto")
+            ax.set_xticks(range(len(speeds)), [f"{v:g}" for v in speeds])
+            ax.set_yticks(
+                range(len(densities)), [f"{spacing_diameters(d):.1f} D" for d in densities]
+            )
+            ax.set_xlabel("speed (kt)")
+            ax.set_ylabel("mean tree spacing")
+            for i in range(grid.shape[0]):
+                for j in range(grid.shape[1]):
+                    if math.isfinite(grid[i, j]):
+                        ax.text(
+                            j,
+                            i,
+                            f"{grid[i, j]:.0f}" if lim[1] else f"{grid[i, j]:.1f}",
+                            ha="center",
+                            va="center",
+                            fontsize=8,
+                        )
+            ax.set_title(label, fontsize=9)
+            fig.colorbar(im, ax=ax, shrink=0.8)
+        fig.suptitle(f"{name}, {title}", fontsize=10)
+        png = out_dir / f"{name}_{law or 'all'}.png"
+        fig.savefig(png, dpi=110)
+        plt.close(fig)
+        lines += [f"![{name}, {title}]({out_dir.name}/{png.name})", ""]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,12 +230,12 @@ def main(argv: list[str] | None = None) -> int:
         "specs are in `examples/campaigns/battery/`). Rates are over the flights that "
         'finished, each with its 95 % Wilson score interval; "collided (upper 95 %)" is the '
         "interval's upper end. Near miss: the body within 1.5 m of the world at least once. "
-        "Contour: at least one switch to contour flight. A gate's rate: the flights that "
-        "crossed its segment (docs/scenarios.md, `[[gate]]`).",
+        "Contour: at least one switch to contour flight; hover-turn likewise. A gate's rate: "
+        "the flights that crossed its segment (docs/scenarios.md, `[[gate]]`).",
         "",
     ]
     for f in args.folders:
-        lines += folder_section(f)
+        lines += folder_section(f, args.out.parent / "results")
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
     return 0

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Fly issue 9's safety battery (noeflight.scenario.families) and print a table per family.
+"""Fly the safety battery (noeflight.scenario.families) and print a table per family.
 
     .venv/bin/python scripts/safety_battery.py                  # every family
     .venv/bin/python scripts/safety_battery.py walls streets    # some families

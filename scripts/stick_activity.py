@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""The sticks of the built-in flights, counted (issue 10's stick limit cycle).
+"""The sticks of the built-in flights, counted (the stick limit cycle of the avoidance turns).
 
     .venv/bin/python scripts/stick_activity.py              # demo, fig6 .. fig9
     .venv/bin/python scripts/stick_activity.py fig7 --window 16 26
