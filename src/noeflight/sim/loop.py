@@ -179,10 +179,11 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
     )
     # Start: at the flight's clearance above the true ground (skids at clearance_ft), in
     # steady level flight at flight.start_speed_kt (default: the nominal speed) along the
-    # initial heading.
+    # initial heading. On a slope the clearance is kept under the whole body: the ground is
+    # the highest within the body's reach of the start (the tail rotor is ~9 m from the CG).
     n0, e0 = (float(v) for v in scenario.flight.start)
     heading = scenario.initial_heading_rad()
-    ground = float(world.ground_height(np.array([n0]), np.array([e0]))[0])
+    ground = _highest_ground_near(world, n0, e0, _body_extent(body))
     h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
     # The plant of vehicle.model in steady flight there at flight.start_speed_kt (default:
     # the nominal speed; vehicle/plant.py); the autopilot inverts its model (the generic data
@@ -659,6 +660,18 @@ def _diverged(x: np.ndarray, att_limit: float) -> str:
     if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > DIVERGED_SPEED_MPS:
         return "speed left the envelope"
     return ""
+
+
+def _highest_ground_near(world, n0: float, e0: float, reach_m: float) -> float:
+    """The highest true ground at the point and on rings of it out to ``reach_m``: a
+    polar sampling (every 22.5 deg; rings at 1/4, 1/2, 3/4 and all of the reach), fine enough
+    at a body's reach (~9 m: 3.5 m between samples on the outer ring) for terrain, whose
+    features are tens of metres."""
+    az = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+    rings = reach_m * np.array([0.25, 0.5, 0.75, 1.0])
+    n = np.concatenate([[n0], (n0 + np.outer(rings, np.cos(az))).ravel()])
+    e = np.concatenate([[e0], (e0 + np.outer(rings, np.sin(az))).ravel()])
+    return float(np.max(world.ground_height(n, e)))
 
 
 def _body_extent(body) -> float:
