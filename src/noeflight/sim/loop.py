@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 
 import noeflight
+from noeflight import protocols
 from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
@@ -59,7 +60,7 @@ from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
-from noeflight.vehicle.plant import Plant, start_plant
+from noeflight.vehicle.plant import start_plant
 from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
@@ -132,10 +133,10 @@ class FlightSetup:
     scenario: Scenario
     world: object
     body: object
-    helicopter: Plant
-    sensor: RangeSensor
+    helicopter: protocols.Plant
+    sensor: protocols.RangeSensor
     database: InertialDatabase
-    guidance: object
+    guidance: protocols.GuidanceLaw
     safety: SafetyLayer | None
     autopilot: Autopilot
     schedule: RateSchedule

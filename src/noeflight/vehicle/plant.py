@@ -1,7 +1,8 @@
 """The plant interface: what the closed loop, the autopilot's set-up and the linearisation
 need from a helicopter, and the choice of one by the scenario's ``vehicle.model``.
 
-``Plant`` is a small Protocol (structural: nothing inherits from it). Two implementations:
+``Plant`` is a small Protocol (structural: nothing inherits from it), defined with the loop's
+other seams in ``noeflight.protocols``. Two implementations:
 
 - ``"generic"``: ``noeflight.vehicle.model.Helicopter``, the project's own 6-DOF model
   (Sec. III.A), whose parameters are the AH-1S data sheet values;
@@ -18,35 +19,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from noeflight.protocols import Plant
 from noeflight.vehicle.params import HelicopterParams, generic_helicopter
 
 PLANT_MODELS = ("generic", "jsbsim")
 
 GroundHeightFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-@runtime_checkable
-class Plant(Protocol):
-    """A helicopter the loop can fly: reset to a state, step with a stick held, read back."""
-
-    params: HelicopterParams  # the model the autopilot inverts (see the module docstring)
-
-    def reset(self, x0) -> None:
-        """Put the plant in state x0 (layout: state.py), actuators at x0's positions."""
-
-    @property
-    def x(self) -> np.ndarray:
-        """The current state (a copy)."""
-
-    def step(self, stick, dt: float) -> np.ndarray:
-        """Advance dt seconds with the pilot's stick held; returns the new state."""
-
-    def derivatives(self, x, stick) -> np.ndarray:
-        """dx/dt at state x for stick (pure: the plant's own state is not changed)."""
 
 
 @dataclass
