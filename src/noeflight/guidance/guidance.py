@@ -21,6 +21,7 @@ flight carries on automatically). With a pilot (the scenario's ``[pilot]`` table
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 from dataclasses import dataclass
 
@@ -33,7 +34,7 @@ from noeflight.guidance.altitude_profile import (
     altitude_command,
     terrain_along_path,
 )
-from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams, PilotParams
+from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams, PilotParams, is_law_path
 from noeflight.guidance.path_selection import (
     PathSelector,
     Selection,
@@ -44,6 +45,7 @@ from noeflight.guidance.path_selection import (
 from noeflight.guidance.range_map import RangeMap, compute_range_map
 from noeflight.guidance.reference_point import PreparedRoute, ReferencePoint, reference_point
 from noeflight.guidance.safe_speed import climb_limited_speed, descent_limited_speed, safe_speed
+from noeflight.protocols import GuidanceLaw, LawSetup
 from noeflight.vehicle.geometry import BodyShape
 
 EVENT_KINDS = (
@@ -405,6 +407,54 @@ class ContourOnlyGuidance(_GuidanceBase):
         )
 
 
+class LawError(ValueError):
+    """A ``guidance.law`` import path that names no usable law (one line: what is wrong)."""
+
+
+def plugin_law(law: str) -> type:
+    """The class a user's law ``"package.module:ClassName"`` names, checked: the module
+    imports, the class is there, it has the methods of ``noeflight.protocols.GuidanceLaw``,
+    and its ``Params`` (when it declares one) is a frozen dataclass. Raises ``LawError``."""
+    if not is_law_path(law):
+        raise LawError(
+            f"must be one of {', '.join(map(repr, KNOWN_LAWS))} or an import path "
+            f"'package.module:ClassName' (got {law!r})"
+        )
+    module_name, _, class_name = law.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and (module_name + ".").startswith(exc.name + "."):
+            raise LawError(
+                f"cannot import {module_name!r} ({exc}): is its folder on PYTHONPATH?"
+            ) from None
+        raise LawError(f"importing {module_name!r} failed: {type(exc).__name__}: {exc}") from None
+    except Exception as exc:  # the user's module is broken: say how, in one line
+        why = str(exc).splitlines()[0] if str(exc) else ""
+        raise LawError(f"importing {module_name!r} failed: {type(exc).__name__}: {why}") from None
+    cls = getattr(module, class_name, None)
+    if cls is None:
+        raise LawError(f"module {module_name!r} has no {class_name!r}")
+    if not isinstance(cls, type) or not issubclass(cls, GuidanceLaw):
+        raise LawError(
+            f"{law!r} is not a guidance law: a class with reset() and "
+            "update(p_W, v_W, psi_rad, database) (noeflight.protocols.GuidanceLaw)"
+        )
+    own = getattr(cls, "Params", None)
+    frozen = getattr(getattr(own, "__dataclass_params__", None), "frozen", False)
+    if own is not None and not (isinstance(own, type) and dataclasses.is_dataclass(own) and frozen):
+        raise LawError(f"{law}.Params must be a frozen dataclass (@dataclass(frozen=True))")
+    return cls
+
+
+def law_params_class(law: str) -> type | None:
+    """The parameter dataclass of law ``law`` (the class's ``Params``), None for the built-in
+    laws (whose parameters are the [guidance] table) and for a class that declares none."""
+    if law in KNOWN_LAWS:
+        return None
+    return getattr(plugin_law(law), "Params", None)
+
+
 def make_guidance(
     params: GuidanceParams,
     body: BodyShape,
@@ -413,9 +463,13 @@ def make_guidance(
     clearance_m: float,
     pilot: PilotParams | None = None,
     autopilot: AutopilotParams | None = None,
-) -> _GuidanceBase:
+) -> GuidanceLaw:
     """The guidance for ``params.law``: "paper" -> ``Guidance``, "contour-only" ->
-    ``ContourOnlyGuidance``, "vfh" -> ``noeflight.guidance.vfh.VfhGuidance`` (the baseline)."""
+    ``ContourOnlyGuidance``, "vfh" -> ``noeflight.guidance.vfh.VfhGuidance`` (the baseline);
+    an import path "package.module:ClassName" -> ``ClassName(LawSetup(...))`` with
+    ``params.params`` (the law's own parameters; its ``Params()`` defaults when None). The
+    one place a law is built; every law's output then goes through the same safety layer
+    (``guidance.safety``, applied by the closed loop)."""
     if params.law == "paper":
         g = Guidance(params, body, route, speed_mps, clearance_m)
         if pilot is not None:  # the pilot answers the paper law's alerts (PilotGate)
@@ -430,4 +484,21 @@ def make_guidance(
 
         # the scenario's autopilot: the envelope's bank limit sets VFH+'s turn radius
         return VfhGuidance(params, body, route, speed_mps, clearance_m, autopilot=autopilot)
-    raise ValueError(f"unknown guidance law {params.law!r}; known: {', '.join(KNOWN_LAWS)}")
+    cls = plugin_law(params.law)
+    own = params.params
+    if own is None and getattr(cls, "Params", None) is not None:
+        own = cls.Params()
+    setup = LawSetup(
+        params=own,
+        guidance=params,
+        body=body,
+        route=tuple((float(n), float(e)) for n, e in route),
+        speed_mps=float(speed_mps),
+        clearance_m=float(clearance_m),
+        autopilot=autopilot if autopilot is not None else AutopilotParams(),
+        pilot=pilot,
+    )
+    law = cls(setup)
+    if not isinstance(law, GuidanceLaw):
+        raise LawError(f"{params.law!r} built an object without reset() and update()")
+    return law

@@ -6,16 +6,30 @@ docs/guidance.md gives the reasoning behind each default.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
+from typing import Any
 
-# The guidance laws a scenario may name. "paper" and "contour-only" are built in
-# noeflight.guidance.guidance; "vfh" is a baseline another module may provide.
+# The guidance laws built in, by name. "paper" and "contour-only" are built in
+# noeflight.guidance.guidance; "vfh" is the baseline of noeflight.guidance.vfh.
 KNOWN_LAWS = ("paper", "contour-only", "vfh")
+# A user's own law is named by its import path instead: "package.module:ClassName", a class
+# that satisfies noeflight.protocols.GuidanceLaw (guidance.make_guidance builds it).
+LAW_PATH_RE = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$", re.ASCII)
+
+
+def is_law_path(law: str) -> bool:
+    """``law`` has the form of an import path ``"package.module:ClassName"``."""
+    return LAW_PATH_RE.match(law) is not None
 
 
 @dataclass(frozen=True)
 class GuidanceParams:
-    law: str = "paper"  # one of KNOWN_LAWS
+    law: str = "paper"  # one of KNOWN_LAWS, or "package.module:ClassName" (a user's law)
+    # A user's law's own parameters: an instance of its class's ``Params`` (a frozen
+    # dataclass), filled from the scenario's [guidance.params] table and validated against it
+    # when the file loads; None for the built-in laws, which take theirs from this table.
+    params: Any = None
     rate_hz: float = 10.0  # guidance cycle rate
     # ---- Reference point prediction ----
     # Distance ahead = nominal speed x this ("a few seconds"): 46 m at 15 kt (retuned from 4 s).

@@ -110,6 +110,8 @@ def schema_problem(loc: Loc) -> str | None:
     current: list[Any] = [Scenario]
     for i, part in enumerate(loc):
         where = format_loc(loc[:i]) or "the top level"
+        if Any in current:  # a free table ([guidance.params]): its law's Params checks it
+            return None
         if isinstance(part, int):
             elements = [
                 typing.get_args(t)[0]

@@ -44,9 +44,10 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic_core import InitErrorDetails, PydanticCustomError, PydanticKnownError
 
 from noeflight.control.params import AutopilotParams
+from noeflight.guidance.guidance import LawError, law_params_class, plugin_law
 from noeflight.guidance.params import KNOWN_LAWS, PILOT_RESPONSES, GuidanceParams, PilotParams
 from noeflight.sensing.params import RAY_CASTERS, DatabaseParams, SensorParams
 from noeflight.units import ft_to_m, kt_to_mps
@@ -692,6 +693,9 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "nose_margin_deg": {"ge": 0, "lt": 90},
     "yaw_check_deg": {"ge": 0, "le": 180},
     "min_tilt_deg": {"ge": 0, "lt": 90},
+    # [guidance.params] is checked against the law's own Params even when absent (its
+    # defaults must make a valid Params): _guidance_params
+    "params": {"validate_default": True},
 }
 AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "tau_v_s": {"gt": 0, "le": 60},
@@ -713,7 +717,6 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("pilot", "response"): PILOT_RESPONSES,
     ("guidance", "reference_from"): ("route", "position"),
-    ("guidance", "law"): KNOWN_LAWS,
     ("sensor", "ray_caster"): RAY_CASTERS,
 }
 
@@ -801,8 +804,57 @@ def _database_consistent(self: Any) -> Any:
     return self
 
 
+def _guidance_law(cls: Any, value: str) -> str:
+    """``guidance.law``: a built-in law's name, or the import path of a user's law class
+    (imported here, so ``noe check`` says when it does not import or is not a law)."""
+    if value not in KNOWN_LAWS:
+        try:
+            plugin_law(value)
+        except LawError as exc:
+            raise PydanticCustomError("scenario_value", "{why}", {"why": str(exc)}) from None
+    return value
+
+
+_LAW_TABLES: dict[type, type[BaseModel]] = {}  # a law's Params -> its [guidance.params] model
+
+
+def _guidance_params(cls: Any, value: Any, info: ValidationInfo) -> Any:
+    """``[guidance.params]``: validated by the law's own ``Params`` dataclass (its fields,
+    types and defaults, strict and closed like every table; the unit-suffix ranges of
+    SUFFIX_CHECKS; then its own ``__post_init__``). Stored as that dataclass's instance."""
+    law = info.data.get("law")
+    if law is None:  # the law was refused: its own line says why
+        return None
+    own = law_params_class(law)
+    if own is not None and isinstance(value, own):
+        return value  # built in Python
+    if value is not None and not isinstance(value, dict):
+        raise PydanticKnownError("dict_type")
+    if own is None:
+        problems = _Problems()
+        for key in value or {}:
+            problems.add((key,), f"unknown key: the law {law!r} has no parameters of its own")
+        problems.raise_if_any("GuidanceParams")
+        return None
+    if own not in _LAW_TABLES:
+        _LAW_TABLES[own] = table_model("params", own, {})
+    table = _LAW_TABLES[own].model_validate(value or {})
+    try:
+        return own(**{key: getattr(table, key) for key in type(table).model_fields})
+    except (TypeError, ValueError) as exc:
+        raise PydanticCustomError("scenario_value", "{why}", {"why": str(exc)}) from None
+
+
 SensorTable = table_model("sensor", SensorParams, SENSOR_CHECKS)
-GuidanceTable = table_model("guidance", GuidanceParams, GUIDANCE_CHECKS)
+GuidanceTable = table_model(
+    "guidance",
+    GuidanceParams,
+    GUIDANCE_CHECKS,
+    validators={
+        "_law": field_validator("law")(_guidance_law),
+        "_params": field_validator("params")(_guidance_params),
+    },
+)
 PilotTable = table_model("pilot", PilotParams, PILOT_CHECKS)
 DatabaseTable = table_model(
     "database",
@@ -990,7 +1042,8 @@ class Scenario(_Model):
         return DatabaseParams(**self.database.model_dump())
 
     def guidance_params(self) -> GuidanceParams:
-        return GuidanceParams(**self.guidance.model_dump())
+        own = self.guidance.params  # the law's Params instance, kept as it is
+        return GuidanceParams(**self.guidance.model_dump(exclude={"params"}), params=own)
 
     def autopilot_params(self) -> AutopilotParams:
         return AutopilotParams(**self.autopilot.model_dump())
