@@ -73,3 +73,29 @@ def _prune(current: Path) -> None:
 
 
 _use_numba_cache_dir()
+
+
+# The Python API (noeflight.api, docs/api.md), imported on first use: `import noeflight` loads
+# none of the simulation (numba, Embree, pydantic) until one of these names is used.
+_LAZY = {
+    "load_scenario": "noeflight.api",
+    "fly": "noeflight.api",
+    "FlightResult": "noeflight.sim.result",
+    "Scenario": "noeflight.scenario.schema",
+    "ScenarioError": "noeflight.scenario.errors",
+}
+__all__ += list(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # once: later look-ups do not come here
+        return value
+    raise AttributeError(f"module 'noeflight' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

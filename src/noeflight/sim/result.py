@@ -62,8 +62,60 @@ class FlightResult:
     def column(self, name: str) -> np.ndarray:
         return self.log.column(name).to_numpy()
 
-    def to_dataframe(self):
+    def to_pandas(self):
+        """The log as a ``pandas.DataFrame``: one row per log tick, the columns of
+        log.parquet (docs/outputs.md), ``mode`` as a categorical."""
+        try:
+            import pandas  # noqa: F401  (pyarrow's to_pandas needs it)
+        except ImportError:
+            raise ImportError(
+                "FlightResult.to_pandas needs pandas, a dependency of noeflight: "
+                "pip install noeflight (or pip install pandas)"
+            ) from None
         return self.log.to_pandas()
+
+    def to_dataframe(self):
+        """The same as ``to_pandas``."""
+        return self.to_pandas()
+
+    def plot(self, params=None):
+        """The flight on one matplotlib ``Figure``: the top view (in the manner of the paper's
+        Figs. 6-9) above the altitude profile (true and database terrain, commanded and flown
+        altitude, the clearance band). Drawn off screen (no display or pyplot state needed):
+        ``fig.savefig("flight.png")``, or shown by a notebook. ``params``: a
+        ``noeflight.viz.params.VizParams`` (sizes, colours). A loaded flight folder builds
+        its world again from its scenario for the terrain and the objects."""
+        from matplotlib.figure import Figure
+
+        from noeflight.viz.params import VizParams
+        from noeflight.viz.plots import plot_altitude
+        from noeflight.viz.scene import scene_from_result
+        from noeflight.viz.topview import draw_topview
+
+        params = params or VizParams()
+        scene = scene_from_result(self, world=self.world)
+        fig = Figure(dpi=params.dpi)
+        top, bottom = fig.subplots(2, 1)
+        draw_topview(self, scene, params, ax=top)
+        plot_altitude(self, scene, params, ax=bottom)
+        # Layout (inches): the map at one scale in both directions, as wide as the figure
+        # less the legend beside it, as tall as that gives (within the top view's limit);
+        # the altitude profile below at the width of the figure.
+        width, plot_h = params.plot_size_in
+        left, right, legend, margin, gap, head = 0.8, 0.3, 2.4, 0.6, 0.9, 0.45
+        (x0, x1), (y0, y1) = top.get_xlim(), top.get_ylim()
+        aspect = (y1 - y0) / (x1 - x0)
+        map_w = width - left - legend
+        map_h = min(map_w * aspect, params.topview_max_height_in)
+        map_w = map_h / aspect
+        alt_h = plot_h - margin
+        height = margin + alt_h + gap + map_h + head
+        fig.set_size_inches(width, height)
+        top.set_position((left / width, (margin + alt_h + gap) / height, map_w / width,
+                          map_h / height))  # fmt: skip
+        bottom.set_position((left / width, margin / height, (width - left - right) / width,
+                             alt_h / height))  # fmt: skip
+        return fig
 
     # -- persistence -------------------------------------------------------------------------
     def save(self, out_dir: Path) -> Path:

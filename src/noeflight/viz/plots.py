@@ -40,27 +40,30 @@ def _figure(params: VizParams, rows: int = 1, height_scale: float = 1.0):
     return fig, axes[:, 0]
 
 
-def _finish(fig, axes, title: str, xlabel: str):
+def _finish(fig, axes, title: str, xlabel: str, layout: bool = True):
     axes[0].set_title(title)
     axes[-1].set_xlabel(xlabel)
     for ax in axes:
         ax.grid(True, alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
+    if layout:
+        fig.tight_layout()
     return fig
 
 
-def plot_altitude(result, scene: Scene, params: VizParams):
+def plot_altitude(result, scene: Scene, params: VizParams, ax=None):
     """Altitude against horizontal distance flown: the true terrain, the database's terrain
     under the helicopter, the commanded altitude (Fig. 4's r_zd), the flown altitude, and the
-    clearance band (true terrain up to terrain + the nominal clearance)."""
+    clearance band (true terrain up to terrain + the nominal clearance). Into ``ax`` when
+    given (its figure's layout is then the caller's), else into a figure of its own."""
     n, e = _col(result, "north_m"), _col(result, "east_m")
     ok = np.isfinite(n) & np.isfinite(e)
     d = np.full(n.shape, np.nan)
     d[ok] = cumulative_distance(n[ok], e[ok])
     ht = _col(result, "h_terrain_m")
-    fig, (ax,) = _figure(params)
+    own = ax is None
+    fig, (ax,) = _figure(params) if own else (ax.figure, (ax,))
     floor = np.nanmin(ht) - 2.0 if np.isfinite(ht).any() else 0.0
     ax.fill_between(d, floor, ht, color=TERRAIN_COLOUR, alpha=0.35, lw=0)
     ax.plot(d, ht, color=TERRAIN_COLOUR, lw=1.2, label="true terrain")
@@ -77,7 +80,7 @@ def plot_altitude(result, scene: Scene, params: VizParams):
     ax.plot(d, _col(result, "h_cmd_m"), color=CMD_COLOUR, lw=1.0, label="commanded")
     ax.plot(d, _col(result, "h_m"), color=FLOWN_COLOUR, lw=1.4, label="flown")
     ax.set_ylabel("altitude (m)")
-    return _finish(fig, [ax], "Altitude profile", "horizontal distance flown (m)")
+    return _finish(fig, [ax], "Altitude profile", "horizontal distance flown (m)", layout=own)
 
 
 def plot_speed(result, scene: Scene, params: VizParams):

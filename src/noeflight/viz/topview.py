@@ -103,8 +103,10 @@ ROTOR_RINGS_ZORDER = 4
 DECISION_MARKERS_ZORDER = 7
 
 
-def draw_topview(result, scene: Scene, params: VizParams | None = None):
-    """The top view of one flight: returns (fig, ax). Draws from the result and scene only."""
+def draw_topview(result, scene: Scene, params: VizParams | None = None, ax=None):
+    """The top view of one flight: returns (fig, ax). Draws from the result and scene only;
+    into ``ax`` when given (one scale in both directions; its figure's layout is the
+    caller's), else into a figure of its own sized to the map."""
     params = params or VizParams()
     t = result.column("t_s")
     n = result.column("north_m")
@@ -120,7 +122,11 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None):
         params.map_objects_reach_m,
     )
     n_min, n_max, e_min, e_max = bounds
-    fig, ax = _map_figure(e_max - e_min, n_max - n_min, params)
+    if ax is None:
+        fig, ax = _map_figure(e_max - e_min, n_max - n_min, params)
+    else:
+        fig = ax.figure
+        ax.set_aspect("equal", adjustable="box")
 
     # Terrain shading (hillshade over altitude colours)
     e_ax, n_ax, H = terrain_grid(scene, bounds, params)
