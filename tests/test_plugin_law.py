@@ -4,6 +4,8 @@ own [guidance.params] validated by the class's Params; examples/laws/ flies one.
 from __future__ import annotations
 
 import math
+import os
+import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -13,6 +15,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import noeflight
 from noeflight.cli import app
 from noeflight.guidance.guidance import LawError, make_guidance, plugin_law
 from noeflight.guidance.params import GuidanceParams
@@ -160,6 +163,28 @@ def test_params_that_are_not_a_table_and_set_overrides(tmp_path):
     assert status == 2
     assert lines == [f'{EXAMPLE}: --set guidance.params.height_m: must be a number (got "oops")']
     assert check(str(EXAMPLE), "--set", "guidance.params.height_m=7")[0] == 0
+
+
+def test_the_command_line_with_the_folder_on_pythonpath_or_not():
+    """The documented command: the law imports from PYTHONPATH; without it, one line."""
+    src = str(Path(noeflight.__file__).resolve().parent.parent)
+
+    def noe_check(*path: str) -> subprocess.CompletedProcess[str]:
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([*path, src])}
+        return subprocess.run(
+            [sys.executable, "-m", "noeflight.cli", "check", str(EXAMPLE)],
+            capture_output=True, text=True, env=env, timeout=300,
+        )  # fmt: skip
+
+    ok = noe_check(str(LAWS))
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.startswith(f"{EXAMPLE}: ok: 'terrain-hold'")
+    refused = noe_check()
+    assert refused.returncode == 2
+    assert refused.stderr.splitlines() == [
+        f"{EXAMPLE}: guidance.law: cannot import 'terrain_hold' (No module named "
+        "'terrain_hold'): is its folder on PYTHONPATH?"
+    ]
 
 
 def test_a_built_in_law_takes_no_params_table():
