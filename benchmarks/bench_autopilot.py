@@ -16,8 +16,11 @@ import numpy as np
 
 from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
+from noeflight.control.params import AutopilotParams
+from noeflight.rates import SimParams
 from noeflight.sim.openair import DEMO_DURATION_S, fly_demo, hover_state
 from noeflight.vehicle.model import Helicopter
+from noeflight.vehicle.params import generic_helicopter
 
 REPEATS = 5
 
@@ -35,7 +38,7 @@ def main() -> None:
     x0 = hover_state((0.0, 0.0, -10.0), 0.0)
     heli = Helicopter()
     heli.reset(x0)
-    ap = Autopilot()
+    ap = Autopilot(AutopilotParams(), generic_helicopter(), base_rate_hz=SimParams.base_rate_hz)
     ap.reset(x0)
     cmd = PathCommand(end_ne=(100.0, 20.0), speed_mps=7.7, gamma_rad=0.02, r_zd_m=-12.0)
     # warm up (numba compiles or loads its cache)
@@ -62,7 +65,7 @@ def main() -> None:
     def loop(n):
         h = Helicopter()
         h.reset(x0)
-        a = Autopilot()
+        a = Autopilot(ap.params, ap.vehicle, base_rate_hz=SimParams.base_rate_hz)
         a.reset(x0)
         xx = h.x
         for k in range(n):

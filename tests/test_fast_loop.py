@@ -18,6 +18,7 @@ from noeflight.control.fast_loop import (
 from noeflight.control.force_inverse import tilt_moment_matrix
 from noeflight.control.params import AutopilotParams
 from noeflight.frames import euler_rates_to_body, euler_to_quat, quat_to_euler
+from noeflight.rates import SimParams
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import Helicopter, derivatives_compiled, scas_compiled
 from noeflight.vehicle.params import HelicopterParams
@@ -200,7 +201,7 @@ def test_attitude_step_response_from_hover(axis, step_deg):
     t0 = trim(H, 0.0, 0.0, p_W=(0.0, 0.0, -50.0))
     heli = Helicopter(H)
     heli.reset(t0.x)
-    ap = Autopilot(vehicle=H)
+    ap = Autopilot(AutopilotParams(), H, base_rate_hz=SimParams.base_rate_hz)
     ap.reset(t0.x)
     eta0 = np.array([t0.phi_rad, t0.theta_rad, t0.psi_rad])
     att_c = eta0.copy()
@@ -227,7 +228,7 @@ def test_uncompensated_roll_step_overshoots_as_noted():
         t0 = trim(H, 0.0, 0.0, p_W=(0.0, 0.0, -50.0))
         heli = Helicopter(H)
         heli.reset(t0.x)
-        ap = Autopilot(AutopilotParams(lag_speedup=n), vehicle=H)
+        ap = Autopilot(AutopilotParams(lag_speedup=n), H, base_rate_hz=SimParams.base_rate_hz)
         ap.reset(t0.x)
         att_c = np.array([t0.phi_rad + math.radians(10.0), t0.theta_rad, t0.psi_rad])
         ap.attitude_cmd_rad = att_c

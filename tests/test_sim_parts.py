@@ -9,9 +9,9 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
+from noeflight.rates import RateError, RateSchedule
 from noeflight.sim.flight_stats import FlightStats
 from noeflight.sim.metrics import cross_track, stick_activity, summarise
-from noeflight.sim.rates import RateError, RateSchedule
 from noeflight.sim.recorder import NUMERIC_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from spec_contract import SUMMARY_KEYS

@@ -4,7 +4,7 @@ A two-time-scale controller: at ``slow_rate_hz`` the slow-time-scale controller 
 and the envelope (Eqs. 6-16) give the commanded acceleration ``a_c``, and the aerodynamic
 force inverse turns it into the attitude command and the collective; at ``fast_rate_hz`` the
 fast-time-scale controller and kinematic inverse turn the attitude command into cyclic and
-pedal. Both rates must divide the base rate of the closed loop (``sim.rates``).
+pedal. Both rates must divide the base rate of the closed loop (``noeflight.rates``).
 
 Bank and pitch within phi_max (design choices, see ``slow_update`` and ``fast_loop.py``):
 the force inverse's roll and pitch commands are clipped to +-phi_max (the envelope's angle,
@@ -48,8 +48,7 @@ from noeflight.control.fast_loop import (
 from noeflight.control.force_inverse import FORCE_INVERSE_PASSES, ForceInverse, force_inverse_core
 from noeflight.control.params import AutopilotParams
 from noeflight.control.slow_loop import slow_loop_core
-from noeflight.sim.rates import RateSchedule
-from noeflight.vehicle import params as hp
+from noeflight.rates import RateSchedule
 from noeflight.vehicle.model import scas_compiled
 from noeflight.vehicle.params import HelicopterParams
 from noeflight.vehicle.state import I_ACT, SL_P, SL_V
@@ -70,12 +69,12 @@ class Autopilot:
 
     def __init__(
         self,
-        params: AutopilotParams | None = None,
-        vehicle: HelicopterParams | None = None,
-        base_rate_hz: float = 100.0,
+        params: AutopilotParams | None,
+        vehicle: HelicopterParams,
+        base_rate_hz: float,
     ) -> None:
         self.params = params if params is not None else AutopilotParams()
-        self.vehicle = vehicle if vehicle is not None else hp.generic_helicopter()
+        self.vehicle = vehicle
         p = self.params
         if not (0.0 <= p.a_min_mps2 <= p.a_max_mps2):
             raise ValueError("autopilot: need 0 <= a_min_mps2 <= a_max_mps2 (Eq. 6)")

@@ -9,10 +9,13 @@ Derived defaults are resolved when a file is validated, so consumers always read
 ``flight.start`` (the first waypoint), ``tree.crown_base_m`` (``CROWN_BASE_FRACTION`` of the
 height) and ``house.eave_height_m`` (``EAVE_FRACTION`` of the ridge height).
 
-The ``[sensor]``, ``[guidance]`` and ``[autopilot]`` tables are built from the frozen
-dataclasses ``SensorParams``, ``GuidanceParams`` and ``AutopilotParams``: their fields, types
+The ``[sensor]``, ``[database]``, ``[pilot]``, ``[guidance]``, ``[autopilot]`` and ``[sim]``
+tables are built from the frozen dataclasses ``SensorParams``, ``DatabaseParams``,
+``PilotParams``, ``GuidanceParams``, ``AutopilotParams`` and ``SimParams``: their fields, types
 and defaults, so the defaults live in one place and a new field appears here by itself. Value
-checks for those fields are listed in ``SENSOR_CHECKS`` etc. below.
+checks for those fields are listed in ``SENSOR_CHECKS`` etc. below; every value check of a
+scenario is made here, when the file loads (the rates with ``noeflight.rates.rate_problem``),
+so the code built from a validated ``Scenario`` reads its attributes and checks nothing again.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from noeflight.control.params import AutopilotParams
 from noeflight.guidance.params import KNOWN_LAWS, PILOT_RESPONSES, GuidanceParams, PilotParams
+from noeflight.rates import SimParams, rate_problem
 from noeflight.sensing.params import RAY_CASTERS, DatabaseParams, SensorParams
 from noeflight.units import ft_to_m, kt_to_mps
 
@@ -67,8 +71,6 @@ EAVE_FRACTION = 0.6  # eaves at 60 % of the ridge height (a pitched roof of ~35-
 POLE_RADIUS_M = 0.15  # a 0.3 m wooden telephone pole
 WIRE_RADIUS_M = 0.01  # a 2 cm cable
 HOUSE_REGION_HEADING_DEG = (0.0, 360.0)  # random houses face any direction by default
-BASE_RATE_HZ = 100.0  # the plant's integration rate; every other rate must divide it
-LOG_RATE_HZ = 20.0  # one log row per slow-loop step
 SQM_PER_HECTARE = 10_000.0
 
 # Polygons: vertices closer than this (m) count as the same point; areas below this^2 as zero.
@@ -228,7 +230,7 @@ def _is_point(value: Any) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
-# [flight], [route], [sim], [vehicle]
+# [flight], [route], [vehicle] ([sim] is built from SimParams, below)
 # ---------------------------------------------------------------------------------------------
 class Flight(_Model):
     speed_kt: between(0, SPEED_MAX_KT, lo_open=True) = SPEED_KT  # type: ignore[valid-type]
@@ -275,16 +277,6 @@ class Route(_Model):
             math.hypot(b[0] - a[0], b[1] - a[1])
             for a, b in zip(self.waypoints[:-1], self.waypoints[1:], strict=True)
         )
-
-
-class Sim(_Model):
-    base_rate_hz: between(*BASE_RATE_RANGE_HZ) = BASE_RATE_HZ  # type: ignore[valid-type]
-    log_rate_hz: between(RATE_MIN_HZ, BASE_RATE_RANGE_HZ[1]) = LOG_RATE_HZ  # type: ignore[valid-type]
-    # The sensor pipeline (sim.loop): the range image taken at t is cast on a helper thread
-    # while the guidance and the autopilot run, and is in the database from t + one sensor
-    # period. A named one-frame latency (0.1 s at 10 Hz), as any real range sensor and its
-    # processing have; false gives the zero-latency loop (sense and guide in one cycle).
-    sensor_pipeline: StrictBool = True
 
 
 class Vehicle(_Model):
@@ -622,7 +614,8 @@ REGION_KINDS = ("tree", "house", "pole")
 
 
 # ---------------------------------------------------------------------------------------------
-# [sensor], [guidance], [autopilot]: models built from the parameter dataclasses
+# [sensor], [database], [pilot], [guidance], [autopilot], [sim]: models built from the
+# parameter dataclasses
 # ---------------------------------------------------------------------------------------------
 # Value checks by field name (pydantic Field constraints). A listed field gets exactly its
 # constraints ({} = any value of its type). A field not listed gets the rule of its unit
@@ -692,6 +685,9 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "nose_margin_deg": {"ge": 0, "lt": 90},
     "yaw_check_deg": {"ge": 0, "le": 180},
     "min_tilt_deg": {"ge": 0, "lt": 90},
+}
+SIM_CHECKS: dict[str, dict[str, Any]] = {
+    "base_rate_hz": {"ge": BASE_RATE_RANGE_HZ[0], "le": BASE_RATE_RANGE_HZ[1]},
 }
 AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "tau_v_s": {"gt": 0, "le": 60},
@@ -816,6 +812,7 @@ AutopilotTable = table_model(
     AUTOPILOT_CHECKS,
     {"_consistent": model_validator(mode="after")(_autopilot_consistent)},
 )
+Sim = table_model("sim", SimParams, SIM_CHECKS)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -878,7 +875,7 @@ class Scenario(_Model):
     guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
     autopilot: AutopilotTable = AutopilotTable()  # type: ignore[valid-type]
     vehicle: Vehicle = Vehicle()
-    sim: Sim = Sim()
+    sim: Sim = Sim()  # type: ignore[valid-type]
 
     # Where it came from, for error lines (not part of the scenario: equality ignores it).
     _source: str = PrivateAttr(default="<scenario>")
@@ -911,16 +908,9 @@ class Scenario(_Model):
         problems = _Problems()
         base = self.sim.base_rate_hz
         for loc, hz in self.rates_hz().items():
-            ratio = base / hz
-            if hz > base:
-                problems.add(loc, f"{hz:g} Hz exceeds sim.base_rate_hz = {base:g} Hz", hz)
-            elif abs(ratio - round(ratio)) > 1e-9 * ratio:
-                problems.add(
-                    loc,
-                    f"{hz:g} Hz does not divide sim.base_rate_hz = {base:g} Hz "
-                    f"(base / rate = {ratio:g} is not a whole number)",
-                    hz,
-                )
+            why = rate_problem(base, hz)
+            if why is not None:
+                problems.add(loc, why, hz)
         problems.raise_if_any("Scenario")
         return self
 

@@ -12,7 +12,7 @@ never from the log's rows; "reached" means the route has been flown to its end: 
 guidance's definition) within ``goal_radius_m`` of the route's length, so a route that
 returns to its start is not reached at t = 0.
 
-Every component runs on integer ticks of the base rate (``sim.rates``); time is ``k * dt``.
+Every component runs on integer ticks of the base rate (``noeflight.rates``); time is ``k * dt``.
 Randomness: the world draws from ``SeedSequence(seed)`` (so a saved scenario rebuilds the
 same world for the report); the sensor noise from an independent stream of the same seed.
 
@@ -44,6 +44,7 @@ from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
 from noeflight.guidance.reference_point import PreparedRoute
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
+from noeflight.rates import RateSchedule
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
 from noeflight.scenario.variation import VariationDraws, realize
@@ -53,7 +54,6 @@ from noeflight.sim.flight_stats import FS_PROGRESS, FlightStats, gather_tick, ne
 from noeflight.sim.gates import GateJudge
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.outcome import Outcome
-from noeflight.sim.rates import RateSchedule
 from noeflight.sim.recorder import STATE_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import RAD_TO_DEG

@@ -44,6 +44,7 @@ import numpy as np
 from numba import njit
 
 from noeflight.frames import quat_derivative, quat_to_dcm
+from noeflight.rates import SimParams
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.params import (
     D_LP,
@@ -444,7 +445,7 @@ def rk4_steps_compiled(x, stick, P, dt, n):
 # Python-facing API (parameters as the frozen dataclass)
 # ---------------------------------------------------------------------------------------------
 
-BASE_DT_S = 0.01  # the closed loop's base rate, 100 Hz (the fixed step)
+BASE_DT_S = 1.0 / SimParams.base_rate_hz  # the closed loop's default base step (0.01 s)
 
 
 def _P(params: HelicopterParams) -> np.ndarray:
