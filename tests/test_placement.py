@@ -10,6 +10,7 @@ import pytest
 
 from noeflight.scenario.errors import ScenarioError
 from noeflight.scenario.load import loads_scenario
+from noeflight.scenario.schema import TRUNK_RADIUS_M
 from noeflight.world.build import build_world
 from noeflight.world.obstacles import Tree
 from noeflight.world.placement import (
@@ -36,7 +37,12 @@ def _place(seed, count=40, spacing=6.0, existing=None):
         L_SHAPE,
         count,
         spacing,
-        {"height_m": (8, 15), "crown_radius_m": (2, 4), "crown_shape": ("ellipsoid", "cone")},
+        {
+            "height_m": (8, 15),
+            "crown_radius_m": (2, 4),
+            "trunk_radius_m": TRUNK_RADIUS_M,
+            "crown_shape": ("ellipsoid", "cone"),
+        },
         np.random.default_rng(seed),
         existing,
     )

@@ -12,18 +12,15 @@ import math
 
 import numpy as np
 
+from noeflight.scenario import schema
 from noeflight.scenario.errors import ScenarioError
-from noeflight.world.obstacles import House, Pole, Tree, Wire
+from noeflight.scenario.schema import MAX_TIME_S, Scenario
+from noeflight.world.obstacles import House, Pole, Spec, Tree, Wire
 from noeflight.world.placement import PlacementError, count_from_density, place_region
 from noeflight.world.terrain import FlatTerrain, HillsTerrain, Terrain, load_dem
-from noeflight.world.world import (
-    CULL_CELL_M,
-    DEFAULT_PRIOR_POSTING_M,
-    World,
-    terrain_spacing,
-)
+from noeflight.world.world import CULL_CELL_M, World, terrain_spacing
 
-# What a world may cost (issue 10): its arrays are estimated before they are made, and a
+# What a world may cost: its arrays are estimated before they are made, and a
 # scenario whose world would need more is refused with the estimate. 2 GiB: several flights
 # (a campaign's workers) fit on a small machine.
 WORLD_MEMORY_BUDGET_BYTES = 2 * 2**30
@@ -36,112 +33,82 @@ BYTES_PER_PRIOR_POST = 48  # float64 n, e and height grids, and the GridTerrain 
 BYTES_PER_CULL_CELL = 16  # cell start index and the items' share
 MAX_OBJECTS = 50_000  # hand-placed and random objects of one world
 
-# Region keys that carry sizes, per kind (the agreed scenario additions).
-REGION_SIZE_KEYS = {
-    "tree": ("height_m", "crown_radius_m", "trunk_radius_m", "crown_shape"),
-    "house": ("height_m", "length_m", "width_m", "heading_deg"),
-    "pole": ("height_m", "radius_m"),
-}
 
-
-def _get(obj, key, default=None):
-    if obj is None:
-        return default
-    if isinstance(obj, dict):
-        return obj.get(key, default)
-    return getattr(obj, key, default)
-
-
-def _source(scenario) -> str:
-    for key in ("source", "source_path", "path", "file"):
-        v = _get(scenario, key)
-        if v:
-            return str(v)
-    return str(_get(scenario, "name", "scenario"))
-
-
-def _terrain(scenario, ss: np.random.SeedSequence, src: str) -> tuple[Terrain, float]:
-    t = _get(scenario, "terrain")
-    kind = _get(t, "kind", "flat")
-    elevation = float(_get(t, "elevation_m", 0.0) or 0.0)
-    posting = float(_get(t, "prior_posting_m", DEFAULT_PRIOR_POSTING_M) or DEFAULT_PRIOR_POSTING_M)
-    if kind == "flat":
-        return FlatTerrain(elevation), posting
-    if kind == "hills":
-        return (
-            HillsTerrain(
-                float(_get(t, "amplitude_m")),
-                float(_get(t, "wavelength_m")),
-                np.random.default_rng(ss),
-                elevation_m=elevation,
-            ),
-            posting,
+def _terrain(scenario: Scenario, ss: np.random.SeedSequence) -> Terrain:
+    t = scenario.terrain
+    if isinstance(t, schema.FlatTerrain):
+        return FlatTerrain(t.elevation_m)
+    if isinstance(t, schema.HillsTerrain):
+        return HillsTerrain(
+            t.amplitude_m, t.wavelength_m, np.random.default_rng(ss), elevation_m=t.elevation_m
         )
-    if kind == "dem":
-        path = str(_get(t, "path"))  # the schema resolves it against the scenario file
-        origin = _get(t, "origin")
-        try:
-            return load_dem(path, None if origin is None else tuple(origin)), posting
-        except Exception as exc:  # rasterio / value errors: a user error naming the key
-            raise ScenarioError([f"{src}: terrain.path: cannot read DEM {path!r}: {exc}"]) from exc
-    raise ScenarioError([f"{src}: terrain.kind: unknown kind {kind!r}"])
+    try:  # a DEM: the schema resolved its path against the scenario file
+        return load_dem(t.path, t.origin)
+    except Exception as exc:  # rasterio / value errors: a user error naming the key
+        raise ScenarioError(
+            [scenario.problem("terrain.path", f"cannot read DEM {t.path!r}: {exc}")]
+        ) from exc
 
 
-def _specs(scenario):
-    specs = []
-    for t in _get(scenario, "tree", None) or []:
-        kw = {}
-        for k in ("trunk_radius_m", "crown_shape", "crown_base_m"):
-            v = _get(t, k)
-            if v is not None:
-                kw[k] = v
-        specs.append(
-            Tree(
-                at=tuple(_get(t, "at")),
-                height_m=float(_get(t, "height_m")),
-                crown_radius_m=float(_get(t, "crown_radius_m")),
-                **kw,
-            )
+def _specs(scenario: Scenario) -> list[Spec]:
+    """The hand-placed objects, every size as the validated scenario gives it."""
+    specs: list[Spec] = [
+        Tree(
+            at=t.at,
+            height_m=t.height_m,
+            crown_radius_m=t.crown_radius_m,
+            trunk_radius_m=t.trunk_radius_m,
+            crown_shape=t.crown_shape,
+            crown_base_m=t.crown_base_m,
         )
-    for h in _get(scenario, "house", None) or []:
-        kw = {}
-        for k in ("heading_deg", "eave_height_m"):
-            v = _get(h, k)
-            if v is not None:
-                kw[k] = float(v)
-        specs.append(
-            House(
-                at=tuple(_get(h, "at")),
-                size_m=tuple(_get(h, "size_m")),
-                height_m=float(_get(h, "height_m")),
-                **kw,
-            )
+        for t in scenario.tree
+    ]
+    specs += [
+        House(
+            at=h.at,
+            size_m=h.size_m,
+            height_m=h.height_m,
+            heading_deg=h.heading_deg,
+            eave_height_m=h.eave_height_m,
         )
-    for p in _get(scenario, "pole", None) or []:
-        kw = {}
-        if _get(p, "radius_m") is not None:
-            kw["radius_m"] = float(_get(p, "radius_m"))
-        specs.append(Pole(at=tuple(_get(p, "at")), height_m=float(_get(p, "height_m")), **kw))
-    for w in _get(scenario, "wire", None) or []:
-        kw = {}
-        if _get(w, "radius_m") is not None:
-            kw["radius_m"] = float(_get(w, "radius_m"))
-        frm = _get(w, "from_")
-        if frm is None:
-            frm = _get(w, "from")
-        specs.append(
-            Wire(
-                from_=tuple(frm), to=tuple(_get(w, "to")), height_m=float(_get(w, "height_m")), **kw
-            )
-        )
+        for h in scenario.house
+    ]
+    specs += [Pole(at=p.at, height_m=p.height_m, radius_m=p.radius_m) for p in scenario.pole]
+    specs += [
+        Wire(from_=w.from_, to=w.to, height_m=w.height_m, radius_m=w.radius_m)
+        for w in scenario.wire
+    ]
     return specs
 
 
-def route_extent(scenario, margin_m: float) -> tuple[float, float, float, float]:
+def _region_sizes(region: schema.Region) -> dict[str, object]:
+    """The size ranges of a region's objects, by the keys ``place_region`` draws them from."""
+    if isinstance(region, schema.TreeRegion):
+        return {
+            "height_m": region.height_m,
+            "crown_radius_m": region.crown_radius_m,
+            "trunk_radius_m": region.trunk_radius_m,
+            "crown_shape": region.crown_shape,
+        }
+    if isinstance(region, schema.HouseRegion):
+        return {
+            "height_m": region.height_m,
+            "length_m": region.length_m,
+            "width_m": region.width_m,
+            "heading_deg": region.heading_deg,
+        }
+    return {"height_m": region.height_m, "radius_m": region.radius_m}
+
+
+def _region_count(region: schema.Region) -> int:
+    if region.count is not None:
+        return region.count
+    return count_from_density(region.density_per_ha, region.polygon)
+
+
+def route_extent(scenario: Scenario, margin_m: float) -> tuple[float, float, float, float]:
     """Bounding box of the start and the route's waypoints, grown by margin_m."""
-    pts = [tuple(_get(_get(scenario, "flight"), "start", (0.0, 0.0)) or (0.0, 0.0))]
-    pts += [tuple(p) for p in _get(_get(scenario, "route"), "waypoints", []) or []]
-    a = np.asarray(pts, dtype=float)
+    a = np.asarray([scenario.flight.start, *scenario.route.waypoints], dtype=float)
     return (
         float(a[:, 0].min() - margin_m),
         float(a[:, 0].max() + margin_m),
@@ -151,44 +118,36 @@ def route_extent(scenario, margin_m: float) -> tuple[float, float, float, float]
 
 
 def build_world(
-    scenario, extent_margin_m: float = 400.0, seed_sequence: np.random.SeedSequence | None = None
+    scenario: Scenario,
+    extent_margin_m: float = 400.0,
+    seed_sequence: np.random.SeedSequence | None = None,
 ) -> World:
     """The true world of a scenario: terrain, hand-placed and random objects, Embree scene.
 
-    Raises ScenarioError (one line per problem) for a region that cannot hold its objects or
-    a DEM that cannot be read.
+    Raises ScenarioError (one line per problem) for a region that cannot hold its objects,
+    a DEM that cannot be read, or a flight that cannot start (``start_problems``).
     """
-    src = _source(scenario)
-    regions = list(_get(scenario, "region", None) or [])
-    ss = (
-        seed_sequence
-        if seed_sequence is not None
-        else np.random.SeedSequence(int(_get(scenario, "seed", 0) or 0))
-    )
+    src = scenario.source
+    regions = scenario.region
+    ss = seed_sequence if seed_sequence is not None else np.random.SeedSequence(scenario.seed)
     children = ss.spawn(1 + len(regions))
-    _check_object_count(scenario, regions, src)
-    terrain, posting = _terrain(scenario, children[0], src)
+    _check_object_count(scenario)
+    terrain = _terrain(scenario, children[0])
+    posting = scenario.terrain.prior_posting_m
     extent = route_extent(scenario, extent_margin_m)
     _check_memory(terrain, extent, posting, src)
     specs = _specs(scenario)
-    centres = [tuple(s.at) for s in specs if hasattr(s, "at")]
+    centres = [s.at for s in specs if not isinstance(s, Wire)]
     problems = []
     for i, reg in enumerate(regions):
-        kind = _get(reg, "kind")
-        polygon = _get(reg, "polygon")
-        count = _get(reg, "count")
-        if count is None:
-            count = count_from_density(float(_get(reg, "density_per_ha")), polygon)
-        sizes = {k: _get(reg, k) for k in REGION_SIZE_KEYS.get(kind, ())}
-        spacing = float(_get(reg, "min_spacing_m", 0.0) or 0.0)
         rng = np.random.default_rng(children[1 + i])
         try:
             placed = place_region(
-                kind,
-                polygon,
-                int(count),
-                spacing,
-                sizes,
+                reg.kind,
+                reg.polygon,
+                _region_count(reg),
+                reg.min_spacing_m,
+                _region_sizes(reg),
                 rng,
                 np.asarray(centres, dtype=float).reshape(-1, 2),
             )
@@ -196,36 +155,35 @@ def build_world(
             problems.append(f"{src}: region[{i}].count: {exc}")
             continue
         specs += placed
-        centres += [tuple(s.at) for s in placed]
+        centres += [s.at for s in placed]
     if problems:
         raise ScenarioError(problems)
     solids = [s.solid(terrain) for s in specs]
-    sensor = _get(scenario, "sensor")
     world = World(
         terrain,
         solids,
         extent,
         prior_posting_m=posting,
-        ray_caster=str(_get(sensor, "ray_caster", "packet") or "packet"),
+        ray_caster=scenario.sensor.ray_caster,
     )
-    if hasattr(scenario, "route") and hasattr(scenario, "initial_heading_rad"):
-        problems = start_problems(scenario, world, src)
-        if problems:
-            world.close()
-            raise ScenarioError(problems)
+    problems = start_problems(scenario, world, src)
+    if problems:
+        world.close()
+        raise ScenarioError(problems)
     return world
 
 
-def _check_object_count(scenario, regions, src: str) -> None:
-    total = sum(len(_get(scenario, k, None) or []) for k in ("tree", "house", "pole", "wire"))
-    for reg in regions:
-        count = _get(reg, "count")
-        if count is None:
-            count = count_from_density(float(_get(reg, "density_per_ha")), _get(reg, "polygon"))
-        total += int(count)
+def _check_object_count(scenario: Scenario) -> None:
+    total = len(scenario.tree) + len(scenario.house) + len(scenario.pole) + len(scenario.wire)
+    total += sum(_region_count(reg) for reg in scenario.region)
     if total > MAX_OBJECTS:
         raise ScenarioError(
-            [f"{src}: region: {total} objects in all, more than the {MAX_OBJECTS} a world may hold"]
+            [
+                scenario.problem(
+                    "region",
+                    f"{total} objects in all, more than the {MAX_OBJECTS} a world may hold",
+                )
+            ]
         )
 
 
@@ -268,11 +226,10 @@ def _gib(n: float) -> str:
 LOG_ROWS_MAX = 1_000_000
 
 
-def duration_problems(scenario, src: str) -> list[str]:
+def duration_problems(scenario: Scenario, src: str) -> list[str]:
     """The flight's length and its log, from the scenario alone: without ``flight.max_time_s``
     the runner allows 2.5 x the route at the nominal speed + 60 s, which a slow speed on a
     long route makes days of simulated time (a hang); the log holds one row per log tick."""
-    from noeflight.scenario.schema import MAX_TIME_S
     from noeflight.sim.loop import default_max_time_s
 
     problems: list[str] = []
@@ -292,7 +249,7 @@ def duration_problems(scenario, src: str) -> list[str]:
     return problems
 
 
-def start_problems(scenario, world: World, src: str) -> list[str]:
+def start_problems(scenario: Scenario, world: World, src: str) -> list[str]:
     """Why the flight cannot start as the scenario says (empty when it can):
 
     - a DEM's data does not cover the start or a waypoint (the terrain beyond the file is
@@ -309,7 +266,7 @@ def start_problems(scenario, world: World, src: str) -> list[str]:
     problems = duration_problems(scenario, src)
     start = tuple(float(v) for v in scenario.flight.start)
     terrain = world.terrain
-    if getattr(scenario.terrain, "kind", None) == "dem" and hasattr(terrain, "bounds"):
+    if isinstance(scenario.terrain, schema.DemTerrain):
         n_lo, n_hi, e_lo, e_hi = terrain.bounds
         points = [("flight.start", start)] + [
             (f"route.waypoints[{i}]", tuple(p)) for i, p in enumerate(scenario.route.waypoints)
@@ -326,7 +283,7 @@ def start_problems(scenario, world: World, src: str) -> list[str]:
     h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
     heading = scenario.initial_heading_rad()
     p_W = np.array([start[0], start[1], -h0])
-    start_speed = getattr(scenario.flight, "start_speed_mps", scenario.flight.speed_mps)
+    start_speed = scenario.flight.start_speed_mps
     if scenario.vehicle.model == "generic":
         # the generic model's own trim, as the flight starts (the pose: its trim attitude)
         try:

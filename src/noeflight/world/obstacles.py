@@ -2,7 +2,9 @@
 telephone poles to represent different kinds of obstacles").
 
 The specs (``Tree``, ``House``, ``Pole``, ``Wire``) are plain frozen dataclasses in scenario
-terms: horizontal points ``(north, east)`` in metres, heights up above the ground.
+terms: horizontal points ``(north, east)`` in metres, heights up above the ground; their
+defaults are the scenario schema's (``noeflight.scenario.schema``), and ``world.build`` passes
+every size of a validated scenario explicitly.
 ``spec.solid(terrain)`` stands the object on the terrain and returns a :class:`Solid`, the
 object in W made of convex primitives (:mod:`noeflight.world.prims`), which gives its
 triangle mesh (for Embree), its exact distance from points, its top height over points and
@@ -22,13 +24,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from noeflight.scenario.schema import (
+    CROWN_BASE_FRACTION,
+    EAVE_FRACTION,
+    POLE_RADIUS_M,
+    TRUNK_RADIUS_M,
+    WIRE_RADIUS_M,
+)
 from noeflight.world import prims as P
 from noeflight.world.terrain import Terrain
 
-# Default crown base as a fraction of the tree's height (agreed scenario default).
-CROWN_BASE_FRACTION = 0.3
-# Default house eave height as a fraction of the ridge height (agreed scenario default).
-EAVE_FRACTION = 0.6
 # Sampling step for the lowest terrain under a house footprint (metres): finer than any
 # footprint edge, and the terrain varies over tens of metres.
 HOUSE_FOOTPRINT_STEP_M = 1.0
@@ -39,9 +44,9 @@ class Tree:
     at: tuple[float, float]
     height_m: float  # top of the crown above the ground
     crown_radius_m: float
-    trunk_radius_m: float = 0.3
+    trunk_radius_m: float = TRUNK_RADIUS_M
     crown_shape: str = "ellipsoid"  # "ellipsoid" | "cone"
-    crown_base_m: float | None = None  # bottom of the crown above ground; 0.3 * height_m
+    crown_base_m: float | None = None  # bottom of the crown above ground; None: the fraction
 
     @property
     def crown_base(self) -> float:
@@ -76,7 +81,7 @@ class House:
     size_m: tuple[float, float]  # length, width
     height_m: float  # ridge height above the floor
     heading_deg: float = 0.0  # direction of the length axis, clockwise from north
-    eave_height_m: float | None = None  # default 0.6 * height_m
+    eave_height_m: float | None = None  # None: EAVE_FRACTION x height_m
 
     @property
     def eave(self) -> float:
@@ -113,7 +118,7 @@ class House:
 class Pole:
     at: tuple[float, float]
     height_m: float
-    radius_m: float = 0.15
+    radius_m: float = POLE_RADIUS_M
 
     def solid(self, terrain: Terrain) -> Solid:
         n, e = map(float, self.at)
@@ -127,7 +132,7 @@ class Wire:
     from_: tuple[float, float]
     to: tuple[float, float]
     height_m: float  # above the ground at each end
-    radius_m: float = 0.01
+    radius_m: float = WIRE_RADIUS_M
 
     def solid(self, terrain: Terrain) -> Solid:
         n0, e0 = map(float, self.from_)

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from noeflight.scenario.schema import REGION_KINDS
 from noeflight.world.obstacles import House, Pole, Spec, Tree
 
 # Candidate budget per requested object before a region is declared impossible. Sequential
@@ -28,24 +29,6 @@ MAX_ATTEMPTS_PER_OBJECT = 1000
 M2_PER_HA = 10_000.0
 # Candidates drawn (and tested for polygon and spacing) per vectorised batch.
 CANDIDATE_BATCH = 512
-
-# Sizes used when a region omits a key: the scenario spec's example ranges for trees, and
-# typical rural houses and telephone poles (a named choice of the project, not the paper).
-DEFAULT_SIZES: dict[str, dict[str, object]] = {
-    "tree": {
-        "height_m": (8.0, 15.0),
-        "crown_radius_m": (2.0, 4.0),
-        "trunk_radius_m": 0.3,
-        "crown_shape": "ellipsoid",
-    },
-    "house": {
-        "height_m": (5.0, 8.0),
-        "length_m": (8.0, 14.0),
-        "width_m": (6.0, 10.0),
-        "heading_deg": (0.0, 360.0),
-    },
-    "pole": {"height_m": (8.0, 12.0), "radius_m": 0.15},
-}
 
 
 class PlacementError(ValueError):
@@ -131,8 +114,7 @@ def _draw(rng: np.random.Generator, spec) -> object:
 
 def _make(kind: str, at: tuple[float, float], sizes: dict[str, object], rng) -> Spec:
     def get(key):
-        v = sizes.get(key)
-        return _draw(rng, DEFAULT_SIZES[kind][key] if v is None else v)
+        return _draw(rng, sizes[key])
 
     if kind == "tree":
         h = get("height_m")
@@ -164,10 +146,11 @@ def place_region(
 ) -> list[Spec]:
     """``count`` objects of ``kind`` in ``polygon``; raises PlacementError if they do not fit.
 
-    sizes: key -> number | [a, b] | list of names (crown_shape); missing keys use
-    DEFAULT_SIZES. existing_ne: (M, 2) centres already standing (spacing is kept from them).
+    sizes: every size key of the kind (the validated region's, with the schema's defaults:
+    world.build) -> number | [a, b] | list of names (crown_shape). existing_ne: (M, 2)
+    centres already standing (spacing is kept from them).
     """
-    if kind not in DEFAULT_SIZES:
+    if kind not in REGION_KINDS:
         raise ValueError(f"unknown region kind {kind!r}")
     poly = np.asarray(polygon, dtype=float)
     most = packing_bound(poly, min_spacing_m)
@@ -220,7 +203,6 @@ def region_area_ha(polygon) -> float:
 
 
 __all__ = [
-    "DEFAULT_SIZES",
     "MAX_ATTEMPTS_PER_OBJECT",
     "PlacementError",
     "count_from_density",

@@ -22,7 +22,8 @@ from embreex import rtcore_scene as _rtcs
 from embreex.mesh_construction import TriangleMesh
 from numba import njit
 
-from noeflight.sensing.params import RAY_CASTERS
+from noeflight.scenario.schema import PRIOR_POSTING_M
+from noeflight.sensing.params import RAY_CASTERS, SensorParams
 from noeflight.world import clearance as C
 from noeflight.world.embree_packets import PacketCasterUnavailable, PacketScene
 from noeflight.world.obstacles import Solid
@@ -40,7 +41,6 @@ TERRAIN_SPACING_MAX_M = 4.0
 # Culling grid for clearance and surface queries: cells a bit larger than a tree crown, so
 # that a query touches a handful of cells and a cell holds a handful of primitives.
 CULL_CELL_M = 10.0
-DEFAULT_PRIOR_POSTING_M = 30.0  # scenario default of terrain.prior_posting_m
 # Threaded ray casts (cast_rays): contiguous chunks per thread, taken as they come. More
 # chunks balance better and each costs a Python call (~10 us); 8 measured best for a
 # 128 x 128 frame (benchmarks/bench_loop.py). Batches below MIN_RAYS_PER_CHUNK per chunk
@@ -169,9 +169,9 @@ class World:
         terrain: Terrain,
         objects: list[Solid],
         extent: tuple[float, float, float, float],
-        prior_posting_m: float = DEFAULT_PRIOR_POSTING_M,
+        prior_posting_m: float = PRIOR_POSTING_M,
         terrain_spacing_m: float | None = None,
-        ray_caster: str = "packet",
+        ray_caster: str = SensorParams.ray_caster,
     ):
         if ray_caster not in RAY_CASTERS:
             raise ValueError(f"ray_caster must be one of {RAY_CASTERS} (got {ray_caster!r})")
