@@ -29,7 +29,6 @@ from .track import interp_at, map_bounds
 DIV_ID = VIEW3D_DIV_ID
 PROXY_SIDES = 8  # low-poly crowns: an octagonal double cone
 POLE_MIN_DRAWN_RADIUS_M = 0.3  # real poles (0.15 m) would be invisible at map scale
-HOUSE_EAVE_FRACTION = 0.7  # eaves at this fraction of the ridge height (a pitched roof)
 # The helicopter's glyph in B (forward-right-down, metres from the centre of gravity): nose
 # and tail of the fuselage, and the hub above the centre of gravity. Round figures for the
 # AH-1S size class (16 m long with the rotor turning, helicopter-data.md); display only.
@@ -89,7 +88,7 @@ def house_proxy(house) -> tuple[np.ndarray, np.ndarray]:
     """A box to the eaves with a ridge roof along the length axis."""
     c = house.footprint_ne()  # corners 0-1 along the length on one side, 2-3 on the other
     g = house.ground_h
-    eave = g + HOUSE_EAVE_FRACTION * house.height_m
+    eave = g + house.eave_height_m
     ridge = g + house.height_m
     ridge_ends = [(c[0] + c[3]) / 2.0, (c[1] + c[2]) / 2.0]
     v = np.array(
