@@ -27,6 +27,7 @@ from noeflight.scenario.builtin import BUILTIN_SUFFIX, builtin_names, builtin_pa
 from noeflight.scenario.errors import ScenarioError
 from noeflight.scenario.schema import (
     CROWN_BASE_FRACTION,
+    DERIVED_FRACTIONS,
     EAVE_FRACTION,
     REGION_KINDS,
     TERRAIN_KINDS,
@@ -451,7 +452,8 @@ def scenario_from_dict(
 _DUMP_HEADER = (
     "# noeflight scenario {name!r}: every key, with the defaults made explicit\n"
     "# (a tree's crown_base_m and a house's eave_height_m only where they differ from\n"
-    "# 0.3 and 0.6 x height_m; see docs/scenarios.md). Edit and fly with `noe fly FILE`.\n"
+    f"# {CROWN_BASE_FRACTION:g} and {EAVE_FRACTION:g} x height_m; see docs/scenarios.md). "
+    "Edit and fly with `noe fly FILE`.\n"
 )
 
 
@@ -477,10 +479,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 # Derived defaults of objects: (array, key, fraction of height_m). A value that follows its rule
 # is left to it in the dump (it loads back the same float), so `noe scenarios show` prints no
 # 0.3 x 12 = 3.5999999999999996; a value given otherwise is written.
-_DERIVED = (
-    ("tree", "crown_base_m", CROWN_BASE_FRACTION),
-    ("house", "eave_height_m", EAVE_FRACTION),
-)
+_DERIVED = tuple((array, key, fraction) for (array, key), fraction in DERIVED_FRACTIONS.items())
 
 
 def _without_derived(data: dict[str, Any]) -> dict[str, Any]:

@@ -70,6 +70,11 @@ CROWN_BASE_FRACTION = 0.3  # crown bottom at 30 % of the tree height (a broad-le
 EAVE_FRACTION = 0.6  # eaves at 60 % of the ridge height (a pitched roof of ~35-40 deg)
 POLE_RADIUS_M = 0.15  # a 0.3 m wooden telephone pole
 WIRE_RADIUS_M = 0.01  # a 2 cm cable
+# The defaults derived from an object's height_m: (array, key) -> fraction of height_m
+DERIVED_FRACTIONS = {
+    ("tree", "crown_base_m"): CROWN_BASE_FRACTION,
+    ("house", "eave_height_m"): EAVE_FRACTION,
+}
 HOUSE_REGION_HEADING_DEG = (0.0, 360.0)  # random houses face any direction by default
 SQM_PER_HECTARE = 10_000.0
 
@@ -77,7 +82,7 @@ SQM_PER_HECTARE = 10_000.0
 GEOMETRY_EPS_M = 1e-9
 
 # ---------------------------------------------------------------------------------------------
-# Physical ranges (issue 10): every number of a scenario has a lower and an upper bound, here
+# Physical ranges: every number of a scenario has a lower and an upper bound, here
 # and in the *_CHECKS tables below (docs/scenarios.md lists them all, "Ranges"). They come from
 # the vehicle's envelope (NOE speeds and heights), the size of the world a flight can cross,
 # and what a value costs (memory, ticks); anything beyond is refused when the file loads.
@@ -681,7 +686,7 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "stop_decel_mps2": {"gt": 0, "le": 20},
     "stop_reaction_s": {"ge": 0, "le": 10},
     "ground_track_min_speed_mps": {"ge": 0, "le": 10},
-    # the safety layer (issue 14): angles within the sensor's half field of view, a tilt
+    # the safety layer: angles within the sensor's half field of view, a tilt
     "nose_margin_deg": {"ge": 0, "lt": 90},
     "yaw_check_deg": {"ge": 0, "le": 180},
     "min_tilt_deg": {"ge": 0, "lt": 90},
