@@ -11,14 +11,14 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class AutopilotParams:
     # Slow-time-scale controller, Eqs. (1)-(4)
-    # tau_v, horizontal velocity loop time constant, Eq. (3). 1.5 s (was 2.5): with the
-    # path feeder's 3 s look-ahead the cross-track mode has zeta = 0.5 sqrt(3 / 1.5) = 0.71
-    # (2.5 s gave 0.55 and a 5.8 m overshoot after 90 deg corners at 15 kt); the attitude
+    # tau_v, horizontal velocity loop time constant, Eq. (3). 1.5 s: with the path feeder's
+    # 3 s look-ahead the cross-track mode has zeta = 0.5 sqrt(3 / 1.5) = 0.71 (a slower loop,
+    # 2.5 s, gives 0.55 and a 5.8 m overshoot after 90 deg corners at 15 kt); the attitude
     # loop (omega_f 4 rad/s) stays > 5x faster than 1 / tau_v.
     tau_v_s: float = 1.5
-    # k_r, k_v: altitude gains of Eq. (4), (1/s^2) and (1/s). 1.0 and 2.0 (were 0.64 and
-    # 1.44): critically damped at 1 rad/s, still 4x slower than the attitude loop; the
-    # altitude error where the demo path starts to climb fell from 0.41 m to 0.32 m.
+    # k_r, k_v: altitude gains of Eq. (4), (1/s^2) and (1/s). 1.0 and 2.0: s^2 + k_v s + k_r
+    # is critically damped at sqrt(k_r) = 1 rad/s, still 4x slower than the attitude loop;
+    # the altitude error where the demo path starts to climb is 0.32 m.
     k_r: float = 1.0
     k_v: float = 2.0
     # The descent Eq. (4)'s altitude error may ask for (slow_loop.py, named addition): at most
@@ -39,8 +39,9 @@ class AutopilotParams:
     fast_zeta: float = 0.9
     # Attitude reference of the fast loop (fast_loop.py, step 0): critically damped at this
     # natural frequency. 4 rad/s (chosen): the bandwidth of the attitude loop it feeds, so the
-    # flown attitude responds about as fast as before the reference existed (90 % of a step in
-    # 0.97 s instead of 0.8 s), while staying > 5x faster than 1 / tau_v.
+    # flown attitude responds about as fast as the attitude loop alone would (90 % of a step
+    # in 0.97 s, against 0.8 s without the reference), while staying > 5x faster than
+    # 1 / tau_v.
     attitude_ref_omega_rad_s: float = 4.0
     # Lag compensation of the fast loop (fast_loop.py, step 4): the measured actuator (0.05 s)
     # and flapping (0.09 s) lags are driven n times faster by backstepping through them;

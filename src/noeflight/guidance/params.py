@@ -112,9 +112,9 @@ class GuidanceParams:
     # ---- Safe speed (Sec. II.B, Sec. IV remark 1): v t_r + v^2 / (2 a_dec) <= room - margin ----
     # a_dec well below A_max tan(phi_max) (7.2 m/s^2) and g tan(phi_max) (5.7 m/s^2, the
     # hover-thrust limit of Eq. (12)): leaves authority for the altitude loop. With t_r = 1 s the
-    # model stops in 27.5 m from 15 kt, more than the 19 m the first-order velocity loop of
-    # Eq. (3) (tau_v = 2.5 s) needs; at low speed it is short of that by at most 1.7 m
-    # (at 2.25 m/s), which stop_margin_m covers (docs/guidance.md).
+    # model stops in 27.6 m from 15 kt, more than the 11.6 m the first-order velocity loop of
+    # Eq. (3) (tau_v = 1.5 s) needs; at low speed it is short of that by at most 0.19 m
+    # (at 0.75 m/s), which stop_margin_m covers (docs/guidance.md).
     stop_decel_mps2: float = 1.5
     stop_reaction_s: float = 1.0  # guidance cycle + the attitude response to begin braking
     stop_margin_m: float = 5.0  # along-track room kept free at the stop
@@ -172,7 +172,7 @@ class GuidanceParams:
     max_descent_rate_mps: float = 3.0  # the same limit on the way down (commanded altitude rate)
     # gamma_d (Eq. (2)) is the slope of the commanded profile over this much flight ahead.
     gamma_window_s: float = 1.0
-    # Climb-limited speed: the altitude loop of Eq. (4) (k_v = 1.44/s) needs about this long
+    # Climb-limited speed: the altitude loop of Eq. (4) (k_v = 2/s) needs about this long
     # to reach a commanded climb rate, and an altitude shortfall up to climb_tolerance_m
     # (a third of the 10 ft clearance) is left to that loop instead of slowing down.
     climb_response_s: float = 1.0
