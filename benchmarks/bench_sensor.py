@@ -70,11 +70,12 @@ FIG6_LIKE = {  # a scenario in the spec's terms: 300 random trees on hills (Fig.
 def build_scene(rng: np.random.Generator):
     """(world, scene for embreex alone, ground height, prior height, description)."""
     try:
+        from noeflight.scenario.load import scenario_from_dict
         from noeflight.world.build import build_world
     except ImportError:
         build_world = None
     if build_world is not None:
-        w = build_world(FIG6_LIKE)
+        w = build_world(scenario_from_dict(FIG6_LIKE))
         desc = f"noeflight.world: {w.n_triangles} triangles, {len(w.objects)} objects"
         return w, w.scene, w.ground_height, w.prior.height, desc
     tris = [heightfield_triangles(hills, (-HALF_M, HALF_M), (-HALF_M, HALF_M), POSTING_M)]

@@ -475,11 +475,12 @@ def test_flight_over_the_real_world_matches_its_surface_height():
     step between neighbouring sub-samples in the cell).
     """
     from noeflight.frames import euler_to_quat, quat_to_dcm
+    from noeflight.scenario.load import scenario_from_dict
     from noeflight.sensing.params import SensorParams
     from noeflight.sensing.rangefinder import RangeSensor
     from noeflight.world.build import build_world
 
-    w = build_world(REAL_SCENE, extent_margin_m=400.0)
+    w = build_world(scenario_from_dict(REAL_SCENE), extent_margin_m=400.0)
     prm = SensorParams()
     sensor = RangeSensor(prm, w, np.random.default_rng(0))
     speed = 15 * 1852 / 3600

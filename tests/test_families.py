@@ -237,9 +237,9 @@ def test_slope_stats_measures_the_worlds_terrain():
     try:
         n = np.linspace(-50, 50, 7)
         e = np.linspace(-40, 40, 7)
-        from noeflight.world.build import _terrain
+        from noeflight.world.build import build_terrain
 
-        t, _ = _terrain(s.scenario, np.random.SeedSequence(s.scenario.seed).spawn(1)[0], "")
+        t = build_terrain(s.scenario, np.random.SeedSequence(s.scenario.seed).spawn(1)[0])
         assert np.allclose(t.height(n, e), world.ground_height(n, e))
     finally:
         world.close()

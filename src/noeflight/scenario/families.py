@@ -544,9 +544,9 @@ def slope_stats(scenario: Scenario, margin_m: float = 60.0, step_m: float = 2.0)
     bounding box grown by ``margin_m``, on a ``step_m`` grid: p50, p90, max, and the
     fraction at 0.6 or more. Measured with the terrain of ``noeflight.world.terrain`` as
     ``build_world`` draws it (the same seed sequence)."""
-    from noeflight.world.build import _terrain
+    from noeflight.world.build import build_terrain
 
-    terrain, _ = _terrain(scenario, np.random.SeedSequence(scenario.seed).spawn(1)[0], "")
+    terrain = build_terrain(scenario, np.random.SeedSequence(scenario.seed).spawn(1)[0])
     pts = np.asarray(scenario.route.waypoints, dtype=float)
     n = np.arange(pts[:, 0].min() - margin_m, pts[:, 0].max() + margin_m, step_m)
     e = np.arange(pts[:, 1].min() - margin_m, pts[:, 1].max() + margin_m, step_m)

@@ -34,7 +34,9 @@ BYTES_PER_CULL_CELL = 16  # cell start index and the items' share
 MAX_OBJECTS = 50_000  # hand-placed and random objects of one world
 
 
-def _terrain(scenario: Scenario, ss: np.random.SeedSequence) -> Terrain:
+def build_terrain(scenario: Scenario, ss: np.random.SeedSequence) -> Terrain:
+    """The true terrain of a scenario; ``ss`` draws the hills (``build_world`` passes the first
+    child of the scenario's seed sequence)."""
     t = scenario.terrain
     if isinstance(t, schema.FlatTerrain):
         return FlatTerrain(t.elevation_m)
@@ -132,7 +134,7 @@ def build_world(
     ss = seed_sequence if seed_sequence is not None else np.random.SeedSequence(scenario.seed)
     children = ss.spawn(1 + len(regions))
     _check_object_count(scenario)
-    terrain = _terrain(scenario, children[0])
+    terrain = build_terrain(scenario, children[0])
     posting = scenario.terrain.prior_posting_m
     extent = route_extent(scenario, extent_margin_m)
     _check_memory(terrain, extent, posting, src)
