@@ -122,8 +122,8 @@ def spacing_diameters(density_per_ha: float) -> float:
     return 100.0 / math.sqrt(density_per_ha) / (2.0 * ROTOR_RADIUS_M)
 
 
-def _grid(rows, densities, speeds, value):
-    out = np.full((len(densities), len(speeds)), math.nan)
+def _grid(rows, densities, speeds, value, dtype=float):
+    out = np.full((len(densities), len(speeds)), math.nan, dtype=dtype)
     for i, d in enumerate(densities):
         for j, v in enumerate(speeds):
             cell = [
@@ -157,6 +157,7 @@ def grid_section(name: str, rows: list[dict], out_dir: Path) -> list[str]:
             densities,
             speeds,
             lambda c: Rate(sum(r["outcome"] == "reached" for r in c), len(c)),
+            object,
         )
         agl = _grid(sub, densities, speeds, lambda c: float(np.mean([r["mean_agl_m"] for r in c])))
         title = f"law = {law}" if law else "as specified"
