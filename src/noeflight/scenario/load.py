@@ -29,9 +29,11 @@ from noeflight.scenario.schema import (
     CROWN_BASE_FRACTION,
     EAVE_FRACTION,
     REGION_KINDS,
+    SENSOR_FORMS,
     TERRAIN_KINDS,
     Scenario,
 )
+from noeflight.sensing.params import SENSOR_KINDS
 
 Loc = tuple[str | int, ...]
 Override = str | tuple[str, Any]  # "KEY=VALUE" (VALUE is TOML) or (KEY, value already parsed)
@@ -68,9 +70,13 @@ def parse_key(key: str) -> Loc:
 
 def _strip_tags(loc: Loc) -> tuple[Loc, str | None]:
     """Drop the discriminated union's tag pydantic puts in a location; return it too."""
+    if len(loc) >= 2 and loc[0] == "sensor" and loc[1] in SENSOR_FORMS:
+        loc = loc[:1] + loc[2:]
     if len(loc) >= 2 and loc[0] == "terrain" and loc[1] in TERRAIN_KINDS:
         return loc[:1] + loc[2:], str(loc[1])
     if len(loc) >= 3 and loc[0] == "region" and isinstance(loc[1], int) and loc[2] in REGION_KINDS:
+        return loc[:2] + loc[3:], str(loc[2])
+    if len(loc) >= 3 and loc[0] == "sensor" and isinstance(loc[1], int) and loc[2] in SENSOR_KINDS:
         return loc[:2] + loc[3:], str(loc[2])
     return loc, None
 
@@ -206,7 +212,10 @@ def _message(err: dict[str, Any], loc: Loc, tag: str | None) -> tuple[Loc, str]:
         return loc, "missing (this key is required)"
     if kind in ("union_tag_invalid", "union_tag_not_found"):
         expected = ctx.get("expected_tags") or ", ".join(
-            repr(k) for k in (TERRAIN_KINDS if loc[:1] == ("terrain",) else REGION_KINDS)
+            repr(k)
+            for k in {"terrain": TERRAIN_KINDS, "sensor": SENSOR_KINDS}.get(
+                str(loc[0]) if loc else "", REGION_KINDS
+            )
         )
         if kind == "union_tag_not_found":
             return (*loc, "kind"), f"missing (one of {expected})"

@@ -38,6 +38,7 @@ from pydantic import (
     StrictFloat,
     StrictInt,
     StrictStr,
+    Tag,
     ValidationError,
     ValidationInfo,
     create_model,
@@ -48,7 +49,13 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from noeflight.control.params import AutopilotParams
 from noeflight.guidance.params import KNOWN_LAWS, PILOT_RESPONSES, GuidanceParams, PilotParams
-from noeflight.sensing.params import RAY_CASTERS, DatabaseParams, SensorParams
+from noeflight.sensing.params import (
+    RAY_CASTERS,
+    SENSOR_PARAMS_OF_KIND,
+    DatabaseParams,
+    FusionParams,
+    SensorParams,
+)
 from noeflight.units import ft_to_m, kt_to_mps
 
 # ---------------------------------------------------------------------------------------------
@@ -819,6 +826,65 @@ AutopilotTable = table_model(
 
 
 # ---------------------------------------------------------------------------------------------
+# [[sensor]]: the sensor suite (sensing/suite.py), one table per sensor, its kind first
+# ---------------------------------------------------------------------------------------------
+# A [sensor] table (one ideal sensor, as before) or a [[sensor]] list: every entry checked as
+# [sensor] is, plus the keys of its kind (the dataclasses of sensing.params).
+SUITE_SENSOR_CHECKS: dict[str, dict[str, Any]] = {
+    **SENSOR_CHECKS,
+    "name": {"max_length": NAME_MAX_CHARS},
+    "latency_s": {"ge": 0, "le": 10},
+    "feature_density": {"gt": 0, "le": 1},
+    "wire_feature_frac": {"ge": 0, "le": 1},
+    "disparity_sigma_px": {"gt": 0, "le": 20},
+    "baseline_s": {"gt": 0, "le": 10},
+    "min_baseline_m": {"ge": 0, "le": 100},
+    "max_rel_sigma": {"gt": 0, "le": 1},
+    "max_duty": {"ge": 0, "le": 1},
+    "aim_lookahead_s": {"gt": 0, "le": 60},
+    "max_burst": {"ge": 1, "le": 100},
+}
+FUSION_CHECKS: dict[str, dict[str, Any]] = {
+    "confirm_returns": {"ge": 1, "le": 50},
+    "carve_sigmas": {"ge": 0, "le": 10},
+}
+
+
+def _sensor_entry(kind: str) -> type[BaseModel]:
+    """The [[sensor]] table of ``kind``: its dataclass's fields, ``kind`` required."""
+    base = table_model("sensor", SENSOR_PARAMS_OF_KIND[kind], SUITE_SENSOR_CHECKS)
+    model = create_model(
+        f"{kind.capitalize()}SensorTable",
+        __base__=base,
+        kind=(Literal[kind], Field()),  # type: ignore[valid-type]
+    )
+    model.__doc__ = f"A [[sensor]] table of kind {kind!r}."
+    return model
+
+
+IdealSensorTable = _sensor_entry("ideal")
+PassiveSensorTable = _sensor_entry("passive")
+LaserSensorTable = _sensor_entry("laser")
+SensorEntry = Annotated[
+    IdealSensorTable | PassiveSensorTable | LaserSensorTable,  # type: ignore[valid-type]
+    Discriminator("kind"),
+]
+FusionTable = table_model("fusion", FusionParams, FUSION_CHECKS)
+SENSOR_FORMS = ("table", "suite")  # [sensor] or [[sensor]] (tags dropped from error lines)
+
+
+def _sensor_form(value: Any) -> str:
+    return "suite" if isinstance(value, list | tuple) else "table"
+
+
+SensorField = Annotated[
+    Annotated[SensorTable, Tag("table")]  # type: ignore[valid-type]
+    | Annotated[tuple[SensorEntry, ...], Field(min_length=1), Tag("suite")],
+    Discriminator(_sensor_form),
+]
+
+
+# ---------------------------------------------------------------------------------------------
 # [[gate]]: named segments whose crossings summary.json lists (sim/gates.py)
 # ---------------------------------------------------------------------------------------------
 class Gate(_Model):
@@ -872,7 +938,9 @@ class Scenario(_Model):
     region: tuple[Region, ...] = ()
     variation: Variation | None = None
     gate: tuple[Gate, ...] = ()
-    sensor: SensorTable = SensorTable()  # type: ignore[valid-type]
+    # [sensor]: the one ideal sensor; [[sensor]]: a suite (sensor_list)
+    sensor: SensorField = SensorTable()  # type: ignore[valid-type]
+    fusion: FusionTable | None = None  # type: ignore[valid-type]  # None: FusionParams()
     database: DatabaseTable = DatabaseTable()  # type: ignore[valid-type]
     pilot: PilotTable | None = None  # type: ignore[valid-type]  # None: no pilot
     guidance: GuidanceTable = GuidanceTable()  # type: ignore[valid-type]
@@ -925,6 +993,31 @@ class Scenario(_Model):
         return self
 
     @model_validator(mode="after")
+    def _sensor_list_consistent(self) -> Scenario:
+        # each sensor's latency is a whole number of base ticks (the loop counts ticks), and
+        # the names that the pictures and the sensor log use are distinct
+        if not isinstance(self.sensor, tuple):
+            return self
+        problems = _Problems()
+        base = self.sim.base_rate_hz
+        names: set[str] = set()
+        for i, s in enumerate(self.sensor):
+            ticks = s.latency_s * base
+            if abs(ticks - round(ticks)) > 1e-6:
+                problems.add(
+                    ("sensor", i, "latency_s"),
+                    f"{s.latency_s:g} s is not a whole number of base ticks "
+                    f"(sim.base_rate_hz = {base:g} Hz)",
+                    s.latency_s,
+                )
+            name = s.name or f"{s.kind}{i}"
+            if name in names:
+                problems.add(("sensor", i, "name"), f"{name!r} names an earlier sensor too")
+            names.add(name)
+        problems.raise_if_any("Scenario")
+        return self
+
+    @model_validator(mode="after")
     def _database_holds_the_range_map(self) -> Scenario:
         # the helicopter stays in the centre subgrid, up to half a subgrid off the window's
         # centre; the range map reaches range_map_max_m beyond it
@@ -965,10 +1058,15 @@ class Scenario(_Model):
     def rates_hz(self) -> dict[tuple[str, str], float]:
         """Every rate of the configuration that must divide ``sim.base_rate_hz``."""
         rates: dict[tuple[str, str], float] = {("sim", "log_rate_hz"): self.sim.log_rate_hz}
-        for table in ("sensor", "guidance", "autopilot"):
-            for key, value in getattr(self, table).model_dump().items():
+        tables = [(("guidance",), self.guidance), (("autopilot",), self.autopilot)]
+        if isinstance(self.sensor, tuple):
+            tables[:0] = [(("sensor", i), s) for i, s in enumerate(self.sensor)]
+        else:
+            tables[:0] = [(("sensor",), self.sensor)]
+        for loc, table in tables:
+            for key, value in table.model_dump().items():
                 if key.endswith("_hz"):
-                    rates[(table, key)] = value
+                    rates[(*loc, key)] = value
         return rates
 
     @property
@@ -981,7 +1079,28 @@ class Scenario(_Model):
         return f"{self._source}: {location}: {message}"
 
     def sensor_params(self) -> SensorParams:
+        """The [sensor] table's parameters; with a [[sensor]] list, the primary sensor's
+        (``sensor_list``: the first that is not a laser), whose field of view the safety layer
+        keeps the nose within."""
+        if isinstance(self.sensor, tuple):
+            suite = self.sensor_list()
+            return next((p for p in suite if p.kind != "laser"), suite[0])
         return SensorParams(**self.sensor.model_dump())
+
+    def sensor_list(self) -> tuple[SensorParams, ...] | None:
+        """The [[sensor]] list as its kinds' dataclasses (sensing.params), names filled in
+        (``"<kind><index>"`` where a table gives none); None for a [sensor] table."""
+        if not isinstance(self.sensor, tuple):
+            return None
+        out = []
+        for i, s in enumerate(self.sensor):
+            d = s.model_dump()
+            d["name"] = d["name"] or f"{d['kind']}{i}"
+            out.append(SENSOR_PARAMS_OF_KIND[d["kind"]](**d))
+        return tuple(out)
+
+    def fusion_params(self) -> FusionParams:
+        return FusionParams() if self.fusion is None else FusionParams(**self.fusion.model_dump())
 
     def pilot_params(self) -> PilotParams | None:
         return None if self.pilot is None else PilotParams(**self.pilot.model_dump())

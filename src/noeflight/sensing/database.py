@@ -219,6 +219,9 @@ class InertialDatabase:
         self._stamp = np.zeros((self.n_cells, self.n_cells), dtype=np.int64)
         self._tag = 0
         self._sub_ne = (0, 0)  # lattice index of the south-west subgrid
+        # Further per-cell layers kept with the window (add_layer: e.g. the suite's passive
+        # confirmation counts, sensing/fusion.py): (array, value of a new cell)
+        self._layers: list[tuple[np.ndarray, float]] = []
         self.reset(center_ne)
 
     # ----------------------------------------------------------------------------- state
@@ -395,6 +398,15 @@ class InertialDatabase:
             self._ceiling,
         )
 
+    def add_layer(self, fill: float, dtype=np.float32, depth: int | None = None) -> np.ndarray:
+        """A further per-cell array, (350, 350) or (350, 350, depth), that scrolls with the
+        window: the overlap kept bit-exactly, new cells (and ``reset``) set to ``fill``.
+        Returns it (the same object for the database's life)."""
+        shape = (self.n_cells, self.n_cells) + (() if depth is None else (int(depth),))
+        layer = np.full(shape, fill, dtype=dtype)
+        self._layers.append((layer, fill))
+        return layer
+
     # --------------------------------------------------------------------------- helpers
     def _window_for(self, p_ne) -> tuple[int, int]:
         """Lattice index of the south-west subgrid of the window centred on ``p_ne``'s subgrid."""
@@ -426,6 +438,8 @@ class InertialDatabase:
         )
         self._seen[i0:i1, j0:j1] = False
         self._ceiling[i0:i1, j0:j1] = np.inf
+        for layer, fill in getattr(self, "_layers", ()):
+            layer[i0:i1, j0:j1] = fill
 
     def _shift(self, dn: int, de: int) -> None:
         """Move the window by (dn, de) subgrids: keep the overlap bit-exactly, fill the rest."""
@@ -454,6 +468,8 @@ class InertialDatabase:
         self._prior_err[dst_i, dst_j] = keep_pe
         self._terrain_bar[dst_i, dst_j] = keep_tb
         self._ceiling[dst_i, dst_j] = keep_c
+        for layer, _ in self._layers:
+            layer[dst_i, dst_j] = layer[src_i, src_j].copy()
         # New strips: full-width rows, then the remaining columns of the kept rows.
         if ci > 0:
             self._fill_prior(N - ci, N, 0, N)

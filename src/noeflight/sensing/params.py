@@ -57,3 +57,106 @@ class DatabaseParams:
     # Every carve_stride-th return is carved (adjacent pixels are 0.47 deg apart: at 40 m
     # the rays of every second pixel are still 0.66 m apart, a third of a cell).
     carve_stride: int = 2
+
+
+# ---------------------------------------------------------------------------------------------
+# The sensor suite (a scenario's [[sensor]] list; sensing/suite.py, docs/sensing.md "Suite")
+# ---------------------------------------------------------------------------------------------
+# Fig. 1: "passive imaging sensors, augmented by selective use of low-detectability active
+# sensors ... necessitating data fusion". One dataclass per kind, each with every default of
+# that kind; a [[sensor]] table is validated against the dataclass its ``kind`` names.
+SENSOR_KINDS = ("ideal", "passive", "laser")
+
+
+@dataclass(frozen=True)
+class IdealSensorParams(SensorParams):
+    """The paper's sensor (Sec. III.B) as one entry of a suite: range at every pixel."""
+
+    kind: str = "ideal"
+    name: str = ""  # shown in the pictures and the sensor log; "" = "<kind><index>"
+    # From the moment a frame is taken to the moment it is in the database (Sec. III.C's
+    # "asynchronous fusion"); a whole number of base ticks. 0.1 s: the one-frame latency of
+    # the single sensor's pipeline (sim.sensor_pipeline).
+    latency_s: float = 0.1
+
+
+@dataclass(frozen=True)
+class PassiveSensorParams(IdealSensorParams):
+    """Passive ranging by motion stereo from an imaging sensor (docs/sensing.md, "Passive").
+
+    Range only at image features, with the triangulation error of a moving camera:
+    sigma_r = r^2 sigma_a / (b sin theta), b = |v| baseline_s the distance flown between the
+    two views, theta the angle between the pixel's ray and the direction of travel (the focus
+    of expansion), sigma_a the disparity error (disparity_sigma_px pixels)."""
+
+    kind: str = "passive"
+    fov_deg: float = 90.0  # a wide-angle imager (the paper: passive sensors' "wide field of view")
+    latency_s: float = 0.2  # the feature tracker needs the later view: two frames
+    # Features: the fraction of the pixels on textured surfaces (trees, houses, poles, near
+    # ground) that carry a tracked feature, drawn afresh each frame from the sensor's stream.
+    feature_density: float = 0.15
+    # Ground texture fades with range (grazing view, texture below the pixel): the feature
+    # fraction on terrain falls linearly from feature_density at 0 m to none at this range.
+    ground_feature_range_m: float = 60.0
+    # Thin wires carry few trackable features: their fraction is feature_density times this.
+    wire_feature_frac: float = 0.1
+    # Disparity (feature localisation) error, 1 sigma, in pixels of this sensor.
+    disparity_sigma_px: float = 0.5
+    # The stereo baseline in time: the two views are this far apart (b = |v| baseline_s).
+    baseline_s: float = 1.0
+    # Below this baseline there is no triangulation at all (hover: no range).
+    min_baseline_m: float = 0.5
+    # The tracker drops an estimate whose 1-sigma range error exceeds this fraction of the
+    # range (near the focus of expansion the baseline seen from the point vanishes).
+    max_rel_sigma: float = 0.1
+    max_range_m: float = 200.0
+
+
+@dataclass(frozen=True)
+class LaserSensorParams(IdealSensorParams):
+    """A narrow, accurate, long-ranged laser rangefinder, steered by the guidance's output
+    (docs/sensing.md, "Laser"). Each frame it emits is a raster of pixels x pixels beams over
+    fov_deg around its aim; it emits in at most max_duty of its frames."""
+
+    kind: str = "laser"
+    # 64 x 64 beams over 8 deg: 2.2 mrad apart (0.13 m at 60 m: a 2-4 cm wire is hit by one
+    # beam column in 3 to 6)
+    pixels: int = 64
+    fov_deg: float = 8.0
+    max_range_m: float = 600.0
+    noise_m: float = 0.05
+    latency_s: float = 0.0  # time of flight: nothing at these ranges
+    # The unsteered boresight: 5 deg below the body x axis meets level ground ~40 m ahead at
+    # 10 ft (sensor ~3.5 m up), the steered laser's look-ahead at 15 kt (aim_lookahead_s).
+    look_down_deg: float = 5.0
+    # True: pointed each frame by the guidance's output (sensing/laser.py, aim_point);
+    # False: fixed to the body along look_down_deg (the "fixed forward laser").
+    steered: bool = True
+    # Emission budget: the fraction of its frames in which it may emit (covertness).
+    max_duty: float = 0.1
+    # Where it is aimed: this far ahead along the selected path (seconds at the nominal
+    # speed), at the altitude profile's commanded height; see aim_point.
+    aim_lookahead_s: float = 4.0
+    # The budget a steered laser may save up while it has nothing to look at (frames); it
+    # never exceeds max_duty over the flight (it starts empty and gains max_duty a frame).
+    max_burst: int = 3
+
+
+SENSOR_PARAMS_OF_KIND = {
+    "ideal": IdealSensorParams,
+    "passive": PassiveSensorParams,
+    "laser": LaserSensorParams,
+}
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """How the suite's returns enter the database (sensing/fusion.py; docs/sensing.md)."""
+
+    # A cell takes a passive height only when this many passive returns reach it: the
+    # confirmed height is the confirm_returns-th highest passive return in the cell (the
+    # paper's max rule applied to that order statistic); one ideal or laser return suffices.
+    confirm_returns: int = 3
+    # A passive ray carves free space only up to r - carve_sigmas sigma_r (its range is
+    # uncertain: the surface may be nearer than measured).
+    carve_sigmas: float = 3.0

@@ -49,6 +49,7 @@ from noeflight.scenario.schema import Scenario
 from noeflight.scenario.variation import VariationDraws, realize
 from noeflight.sensing.database import InertialDatabase
 from noeflight.sensing.rangefinder import RangeSensor
+from noeflight.sensing.suite import SensorSuite
 from noeflight.sim.flight_stats import FS_PROGRESS, FlightStats, gather_tick, new_accumulator
 from noeflight.sim.gates import GateJudge
 from noeflight.sim.metrics import cross_track, summarise
@@ -142,6 +143,7 @@ class FlightSetup:
     x0: np.ndarray
     max_time_s: float
     variation: VariationDraws | None = None  # what the scenario's [variation] drew
+    suite: SensorSuite | None = None  # a [[sensor]] list (then ``sensor`` is unused)
 
 
 def default_max_time_s(scenario: Scenario) -> float:
@@ -227,6 +229,7 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
         )
     autopilot = Autopilot(ap, start.model, base_rate_hz=base_hz)
     autopilot.reset(start.x0, heading_rad=heading)
+    suite = _make_suite(scenario, world, database, body, gp, base_hz)
     return FlightSetup(
         scenario=scenario,
         world=world,
@@ -241,6 +244,33 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
         x0=start.x0.copy(),
         max_time_s=default_max_time_s(scenario),
         variation=variation,
+        suite=suite,
+    )
+
+
+def _make_suite(scenario, world, database, body, gp, base_hz) -> SensorSuite | None:
+    """The [[sensor]] list's suite (sensing/suite.py), or None for a [sensor] table. Sensor i
+    draws from the sensor stream's child i (child 0 is the single sensor's own stream)."""
+    params = scenario.sensor_list()
+    if params is None:
+        return None
+    rngs = [
+        np.random.default_rng(
+            np.random.SeedSequence(
+                scenario.seed, spawn_key=(SENSOR_STREAM_KEY,) + ((i,) if i else ())
+            )
+        )
+        for i in range(len(params))
+    ]
+    return SensorSuite(
+        params,
+        world,
+        rngs,
+        database,
+        base_hz,
+        fusion=scenario.fusion_params(),
+        speed_mps=scenario.flight.speed_mps,
+        half_width_m=float(body.half_width_m) + float(gp.safety_margin_m),
     )
 
 
@@ -323,6 +353,7 @@ class _FlightLoop:
         dt = sched.dt
         world, body, heli, db = s.world, s.body, s.helicopter, s.database
         ap, guidance, sensor, safety = s.autopilot, s.guidance, s.sensor, s.safety
+        suite = s.suite
         goal = np.asarray(sc.route.waypoints[-1], dtype=float)
         goal_r2 = sc.route.goal_radius_m**2
         route_ne = np.asarray(sc.route.waypoints, dtype=float)
@@ -383,7 +414,17 @@ class _FlightLoop:
             p_W = x[SL_P]
             R_WB = None  # the attitude matrix, only on the ticks that use it
             # -- sense and map (Sec. III.B, III.C)
-            if k % sensor_period == 0:
+            if suite is not None:
+                # a [[sensor]] list: each sensor at its own rate and latency (sensing/suite.py)
+                if suite.due(k):
+                    R_WB = quat_to_dcm(x[SL_Q])
+                    t0 = perf()
+                    for sh in db.recenter((p_W[0], p_W[1])):
+                        events.append(Event(t, "database_shift", _shift_detail(sh)))
+                    suite.tick(k, p_W, R_WB, x[SL_V], gout)
+                    T["sensing"] += perf() - t0
+                    snap_i = self._suite_snapshots(snapshots, snap_i, t, p_W)
+            elif k % sensor_period == 0:
                 R_WB = quat_to_dcm(x[SL_Q])
                 t0 = perf()
                 for sh in db.recenter((p_W[0], p_W[1])):
@@ -522,6 +563,29 @@ class _FlightLoop:
             rec, events, snapshots, outcome, message, flight_time, min_clear, route_ne
         )
 
+    def _suite_snapshots(self, snapshots, snap_i: int, t: float, p_W) -> int:
+        """The snapshots due by ``t`` with a suite: the primary sensor's image as the range
+        image, every sensor's latest image, and where the lasers looked."""
+        suite, db = self.s.suite, self.s.database
+        while snap_i < len(self.snap_times) and self.snap_times[snap_i] <= t + 1e-9:
+            images = {name: f.image.copy() for name, f in suite.latest.items()}
+            primary = images.get(suite.primary.name)
+            looks = [a for tl, a in suite.laser_looks if tl <= t + 1e-9]
+            snapshots.append(
+                Snapshot(
+                    t=t,
+                    range_image=primary if primary is not None else np.zeros((0, 0)),
+                    db_heights=np.array(db.heights, copy=True),
+                    db_seen=np.array(db.seen, copy=True),
+                    db_origin_ne=tuple(float(v) for v in db.origin_ne),
+                    p_W=p_W.copy(),
+                    sensor_images=images,
+                    laser_aims=np.array(looks, dtype=float).reshape(-1, 3),
+                )
+            )
+            snap_i += 1
+        return snap_i
+
     # ------------------------------------------------------------------ rows and the result
     def _log(self, rec: Recorder, t, x, ap: Autopilot, gout, db, clear: float) -> None:
         """One row: the values of _STATE_COLUMNS, then _GUIDANCE_COLUMNS once there is a
@@ -621,6 +685,8 @@ class _FlightLoop:
         summary["near_miss_threshold_m"] = NEAR_MISS_M
         if sc.gate:
             summary.update(self.gates.summary())
+        if s.suite is not None:
+            summary.update(s.suite.summary(flight_time))
         return FlightResult(
             scenario_name=sc.name,
             scenario_toml=dump_scenario(sc),
@@ -629,6 +695,7 @@ class _FlightLoop:
             summary=summary,
             snapshots=snapshots,
             world=s.world,
+            sensor_log=None if s.suite is None else s.suite.log_table(),
         )
 
 

@@ -21,6 +21,7 @@ SUMMARY_FILE = "summary.json"
 LOG_FILE = "log.parquet"
 SCENARIO_FILE = "scenario.toml"
 SNAPSHOT_FILE = "snapshots.npz"
+SENSOR_LOG_FILE = "sensors.parquet"  # a [[sensor]] suite's frames (sensing/suite.py)
 # log.parquet columns that cli.md promises (and the pictures draw)
 REQUIRED_LOG_COLUMNS = ("t_s", "north_m", "east_m", "h_m", "h_agl_m", "speed_mps", "mode")
 
@@ -45,6 +46,10 @@ class Snapshot:
     db_seen: np.ndarray  # 350 x 350 bool
     db_origin_ne: tuple[float, float]
     p_W: np.ndarray  # helicopter position at the snapshot
+    # A [[sensor]] suite: each sensor's latest image by name, and the (north, east, height
+    # up) points the lasers were aimed at in their emitting frames so far (K, 3)
+    sensor_images: dict[str, np.ndarray] = field(default_factory=dict)
+    laser_aims: np.ndarray | None = None
 
 
 @dataclass
@@ -58,6 +63,8 @@ class FlightResult:
     # The true world flown (not saved; None for a loaded folder): the pictures draw it
     # instead of building it again from the scenario.
     world: object | None = field(default=None, repr=False, compare=False)
+    # A [[sensor]] suite's frames (sensing/suite.SENSOR_LOG_COLUMNS), saved as sensors.parquet
+    sensor_log: pa.Table | None = None
 
     def column(self, name: str) -> np.ndarray:
         return self.log.column(name).to_numpy()
@@ -84,9 +91,18 @@ class FlightResult:
                 arrays[f"dbs_{i}"] = s.db_seen
                 arrays[f"dbo_{i}"] = np.array(s.db_origin_ne)
                 arrays[f"p_{i}"] = np.asarray(s.p_W)
+                for k, (name, img) in enumerate(s.sensor_images.items()):
+                    arrays[f"sensor_{i}_{k}"] = img
+                    arrays[f"sensorname_{i}_{k}"] = np.array(name)
+                if s.laser_aims is not None:
+                    arrays[f"aims_{i}"] = np.asarray(s.laser_aims, dtype=float)
             tmpz = out_dir / (SNAPSHOT_FILE + ".tmp.npz")
             np.savez_compressed(tmpz, n=np.array(len(self.snapshots)), **arrays)
             os.replace(tmpz, out_dir / SNAPSHOT_FILE)
+        if self.sensor_log is not None:
+            tmp = out_dir / (SENSOR_LOG_FILE + ".tmp")
+            pq.write_table(self.sensor_log, tmp)
+            os.replace(tmp, out_dir / SENSOR_LOG_FILE)
         _atomic_write_text(out_dir / SUMMARY_FILE, json.dumps(self.summary, indent=2) + "\n")
         return out_dir
 
@@ -103,6 +119,9 @@ class FlightResult:
         snap_path = out_dir / SNAPSHOT_FILE
         if snap_path.exists():
             snapshots = _read_snapshots(snap_path)
+        sensor_log = None
+        if (out_dir / SENSOR_LOG_FILE).exists():
+            sensor_log = _read_parquet(out_dir / SENSOR_LOG_FILE)
         return cls(
             scenario_name=summary["scenario"],
             scenario_toml=scenario_toml,
@@ -110,6 +129,7 @@ class FlightResult:
             events=events,
             summary=summary,
             snapshots=snapshots,
+            sensor_log=sensor_log,
         )
 
 
@@ -152,13 +172,17 @@ def _read_summary(path: Path) -> dict:
     return summary
 
 
-def _read_log(path: Path) -> pa.Table:
+def _read_parquet(path: Path) -> pa.Table:
     if not path.is_file():
         raise _damaged(path, "missing")
     try:
-        log = pq.read_table(path)
+        return pq.read_table(path)
     except (pa.ArrowException, OSError, ValueError) as exc:
         raise _damaged(path, f"not a readable Parquet file: {str(exc)[:80]}") from None
+
+
+def _read_log(path: Path) -> pa.Table:
+    log = _read_parquet(path)
     missing = [c for c in REQUIRED_LOG_COLUMNS if c not in log.column_names]
     if missing:
         raise _damaged(path, f"no column {', '.join(missing)}")
@@ -193,11 +217,22 @@ def _read_snapshots(snap_path: Path) -> list[Snapshot]:
                         db_seen=z[f"dbs_{i}"],
                         db_origin_ne=tuple(z[f"dbo_{i}"].tolist()),
                         p_W=z[f"p_{i}"],
+                        sensor_images=_sensor_images(z, i),
+                        laser_aims=z[f"aims_{i}"] if f"aims_{i}" in z.files else None,
                     )
                 )
     except (OSError, ValueError, KeyError, EOFError) as exc:
         raise _damaged(snap_path, f"not a readable snapshot file: {str(exc)[:80]}") from None
     return snapshots
+
+
+def _sensor_images(z, i: int) -> dict[str, np.ndarray]:
+    out = {}
+    k = 0
+    while f"sensor_{i}_{k}" in z.files:
+        out[str(z[f"sensorname_{i}_{k}"])] = z[f"sensor_{i}_{k}"]
+        k += 1
+    return out
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
