@@ -847,6 +847,7 @@ SUITE_SENSOR_CHECKS: dict[str, dict[str, Any]] = {
 FUSION_CHECKS: dict[str, dict[str, Any]] = {
     "confirm_returns": {"ge": 1, "le": 50},
     "carve_sigmas": {"ge": 0, "le": 10},
+    "height_sigmas": {"ge": 0, "le": 10},
 }
 
 

@@ -12,7 +12,12 @@ docs/sensing.md, "Fusion", says why.
   have landed in it does the cell take that height (``seen``; the prior replaced as by a first
   return, the max rule against what it holds after). It is the paper's max rule applied to an
   order statistic: a lone outlier cannot raise a cell, ``confirm_returns`` of them must agree.
-  With ``confirm_returns = 1`` it is exactly the max rule.
+  With ``confirm_returns = 1`` it is exactly the max rule. Each passive height enters less
+  ``height_sigmas`` times its own height uncertainty (``sigma_r |d_z|``, the range error
+  along a ray of vertical component d_z): a ray grazing flat ground, whose range error moves
+  its point up or down, can raise a cell only where it is confidently above; a ray meeting a
+  tree's or a wall's side (d_z ~ 0) keeps its height, its range error moving it along the
+  ground instead (the obstacle blurred by sigma_r, never lowered).
 - **Passive carving** stops ``carve_sigmas`` sigma_r short of the measured range: the surface
   may be nearer than measured, and a ray carved past it would declare an obstacle's cell free.
   A cell is made known by a passive ray only along its measured part.
@@ -30,9 +35,10 @@ from noeflight.sensing.params import FusionParams
 
 
 @njit(cache=True)
-def _fuse_passive(points, n0, e0, inv_cell, top, heights, seen, replace_prior):
-    """Insert each point's height into its cell's top-K (descending) and, where K returns have
-    landed, apply the K-th highest with the max rule. Returns the cells raised or first seen."""
+def _fuse_passive(points, lower, n0, e0, inv_cell, top, heights, seen, replace_prior):
+    """Insert each point's height less ``lower`` (its height uncertainty's margin) into its
+    cell's top-K (descending) and, where K returns have landed, apply the K-th highest with the
+    max rule. Returns the cells raised or first seen."""
     ni, nj, K = top.shape
     changed = 0
     for k in range(points.shape[0]):
@@ -44,7 +50,7 @@ def _fuse_passive(points, n0, e0, inv_cell, top, heights, seen, replace_prior):
         j = int(fj)
         if i >= ni or j >= nj:
             continue
-        h = np.float32(-points[k, 2])
+        h = np.float32(-points[k, 2] - lower[k])
         if not h > top[i, j, K - 1]:
             continue
         m = K - 1  # insertion: shift the lower ones down
@@ -89,6 +95,7 @@ class SuiteFusion:
         changed = int(
             _fuse_passive(
                 pts,
+                self.params.height_sigmas * frame.sigma_m * np.abs(frame.dirs_W[:, 2]),
                 float(n0),
                 float(e0),
                 1.0 / db.cell_m,

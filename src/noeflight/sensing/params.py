@@ -157,6 +157,10 @@ class FusionParams:
     # confirmed height is the confirm_returns-th highest passive return in the cell (the
     # paper's max rule applied to that order statistic); one ideal or laser return suffices.
     confirm_returns: int = 3
+    # Each passive height enters the confirmation lowered by this many sigma of its height
+    # uncertainty (sigma_r times the ray's vertical component; fusion.py): noise that lifts a
+    # ground return above the ground is not taken for a rise.
+    height_sigmas: float = 2.0
     # A passive ray carves free space only up to r - carve_sigmas sigma_r (its range is
     # uncertain: the surface may be nearer than measured).
     carve_sigmas: float = 3.0
