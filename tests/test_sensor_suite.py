@@ -248,27 +248,31 @@ def test_laser_budget_emissions_and_aim():
     assert not need and aim[:2].tolist() == pytest.approx([30.0, 0.0])
 
 
-def test_steered_laser_holds_its_budget_when_nothing_is_unknown():
+def test_steered_laser_looks_at_the_flight_volume_and_the_unknown_ground_in_turn():
     scene = TriangleScene(ground(0.0))
     db = InertialDatabase(lambda n, e: np.zeros(np.shape(n)), (0.0, 0.0), DatabaseParams())
-    db.ceiling[:] = 10.0
 
-    class Out:
+    class Out:  # the guidance's output: a path north, the altitude profile at 5 m
         path_end_ne = (100.0, 0.0)
+        h_cmd_m = 5.0
 
-    p = LaserSensorParams(name="l", max_duty=0.25, max_burst=2)
-    laser = LaserRanger(p, scene, np.random.default_rng(0), lookahead_m=30.0, half_width_m=9.7)
-    assert not any(laser.scan(np.array([0, 0, -3.5]), IDENTITY, Out(), db).emitted
-                   for _ in range(20))  # fmt: skip
-    assert laser.budget == pytest.approx(2.0)  # saved up to max_burst
-    db.ceiling[:] = np.inf
-    f = laser.scan(np.array([0, 0, -3.5]), IDENTITY, Out(), db)
-    assert f.emitted and len(f.points_W) > 0
-    # its beams land on the ground around the aim point on the centre line
-    assert np.abs(f.points_W[:, 2]).max() < 5 * 0.05  # the ground, within 5 sigma
-    central = int(np.argmax(f.dirs_W @ f.boresight_W))  # the beam nearest the boresight
-    # aimed AIM_MIN_M = 10 m ahead of the laser's mount, 4.5 m ahead of the centre of gravity
-    assert f.points_W[central, :2] == pytest.approx([14.5, 0.0], abs=0.3)
+    p = LaserSensorParams(name="l", max_duty=0.25)
+    laser = LaserRanger(p, scene, np.random.default_rng(0), lookahead_m=46.0, half_width_m=9.7)
+    pose = np.array([0.0, 0.0, -3.5])
+    frames = [laser.scan(pose, IDENTITY, Out(), db) for _ in range(16)]
+    assert [f.emitted for f in frames] == [False, False, False, True] * 4
+    aims = [f.aim_W.tolist() for f in frames if f.emitted]
+    # from the mount 4.5 m ahead: the unknown ground 10 m on, then the volume 46 m on at 5 m
+    assert aims[0] == pytest.approx([14.5, 0.0, 0.0]) and aims[1] == pytest.approx([50.5, 0, 5])
+    assert aims[2] == aims[0] and aims[3] == aims[1]
+    ground_frame = next(f for f in frames if f.emitted)
+    # its beams land on the ground around the aim point (noise 5 cm: within 5 sigma)
+    assert np.abs(ground_frame.points_W[:, 2]).max() < 5 * 0.05
+    central = int(np.argmax(ground_frame.dirs_W @ ground_frame.boresight_W))
+    assert ground_frame.points_W[central, :2] == pytest.approx([14.5, 0.0], abs=0.3)
+    db.ceiling[:] = 5.0  # everything known: the flight volume only
+    more = [laser.scan(pose, IDENTITY, Out(), db) for _ in range(8)]
+    assert [f.aim_W.tolist() for f in more if f.emitted] == [pytest.approx([50.5, 0, 5])] * 2
 
 
 def test_suite_fuses_each_sensor_after_its_latency():

@@ -842,7 +842,6 @@ SUITE_SENSOR_CHECKS: dict[str, dict[str, Any]] = {
     "max_rel_sigma": {"gt": 0, "le": 1},
     "max_duty": {"ge": 0, "le": 1},
     "aim_lookahead_s": {"gt": 0, "le": 60},
-    "max_burst": {"ge": 1, "le": 100},
 }
 FUSION_CHECKS: dict[str, dict[str, Any]] = {
     "confirm_returns": {"ge": 1, "le": 50},

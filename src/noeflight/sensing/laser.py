@@ -5,20 +5,26 @@ sensor"). docs/sensing.md, "The steered laser", gives the reasons.
 Each frame it may emit a raster of ``pixels`` x ``pixels`` beams over ``fov_deg`` (a pinhole
 raster, as ``rangefinder.pixel_rays_S``) around its aim, accurate (``noise_m``) and long
 (``max_range_m``). Its emissions are budgeted: it gains ``max_duty`` of a frame each frame,
-starts with none, saves up to ``max_burst`` frames and spends one per emission, so over any
-flight its emitting frames are at most ``max_duty`` of its frames.
+starts with none and spends one frame per emission, emitting as soon as it holds one; so from
+the start of the flight to any moment its emitting frames are at most ``max_duty`` of its
+frames.
 
-Where it looks (``aim_point``), when steered: the ground under the selected 2D path (Fig. 3:
-from the helicopter towards the path segment's end, the reference point or the turning
-point), at the nearest point along the path, out to the altitude profile's look-ahead
-(``aim_lookahead_s`` at the nominal speed, Fig. 4), of the path's centre line or its two
-edges (the helicopter's half-width plus the guidance's safety margin either side) whose
-database cell is still unknown (no return and never looked over). Aimed at the ground there,
-its beams either hit something standing in the corridor or land on the ground beyond it and
-carve the corridor free back towards the helicopter (database.py, "Carving"). When the whole
-corridor out to the look-ahead is known it does not emit and saves its budget. Unsteered
-(``steered = false``: the "fixed forward laser"), it looks along the body's x axis tilted
-``look_down_deg`` and emits whenever its budget allows.
+Where it looks, when steered, the guidance's output of the cycle before (Fig. 3's selected 2D
+path, from the helicopter towards the path segment's end: the reference point or the turning
+point; Fig. 4's commanded altitude) decides, in turn:
+
+- **the flight volume** (``volume_aim``): the point of the path ``aim_lookahead_s`` ahead at
+  the nominal speed, at the altitude profile's commanded height: what the body will fly
+  through, where a wire or a tree straight ahead stands at the passive imager's focus of
+  expansion (no range there);
+- **the corridor's unknown ground** (``aim_point``), when there is any: the nearest point,
+  out to the same look-ahead, of the path's centre line or its two edges (the helicopter's
+  half-width plus the guidance's safety margin either side) whose database cell is still
+  unknown (no return, never looked over), aimed at the ground there: the beams hit whatever
+  stands in the corridor or land on the ground and carve it free back towards the helicopter.
+
+Unsteered (``steered = false``: the "fixed forward laser") it looks along the body's x axis
+tilted ``look_down_deg``.
 """
 
 from __future__ import annotations
@@ -46,6 +52,18 @@ def frame_W(x_W: np.ndarray, right_hint_W: np.ndarray) -> np.ndarray:
     y = right_hint_W / np.linalg.norm(right_hint_W) if ny < 1e-6 else y / ny
     z = np.cross(x_W, y)
     return np.column_stack([x_W, y, z])
+
+
+def volume_aim(p_ne, path_end_ne, heading_rad: float, lookahead_m: float, h_cmd_m: float):
+    """(north, east, height up): the selected path's point ``lookahead_m`` ahead (along the
+    bearing of the path segment's end; the heading when the end is under the helicopter), at
+    the commanded altitude."""
+    p = np.asarray(p_ne, dtype=float)
+    d = np.asarray(path_end_ne, dtype=float) - p
+    length = float(np.hypot(d[0], d[1]))
+    u = d / length if length > 1.0 else np.array([math.cos(heading_rad), math.sin(heading_rad)])
+    q = p + lookahead_m * u
+    return np.array([q[0], q[1], float(h_cmd_m)])
 
 
 def aim_point(
@@ -105,32 +123,31 @@ class LaserRanger:
         self.budget = 0.0  # frames of emission in hand
         self.frames = 0
         self.emissions = 0
+        self._ground_next = True  # the turn of the corridor's unknown ground (module doc)
 
     def scan(self, p_W, R_WB, gout, database, t_s: float = 0.0) -> SensorFrame:
         P = self.params
         R_WB = np.asarray(R_WB, dtype=float)
         origin = np.asarray(p_W, dtype=float) + R_WB @ self.mount_B
         self.frames += 1
-        self.budget = min(self.budget + P.max_duty, float(P.max_burst))
+        self.budget += P.max_duty
+        emit = self.budget >= 1.0 - BUDGET_EPS
         aim = None
         if P.steered and gout is not None:
             psi = math.atan2(R_WB[1, 0], R_WB[0, 0])
-            aim, need = aim_point(
-                origin[:2],
-                gout.path_end_ne,
-                psi,
-                self.lookahead_m,
-                self.half_width_m,
-                database,
-            )
+            aim = volume_aim(origin[:2], gout.path_end_ne, psi, self.lookahead_m, gout.h_cmd_m)
+            if emit:
+                ground, need = aim_point(origin[:2], gout.path_end_ne, psi, self.lookahead_m,
+                                         self.half_width_m, database)  # fmt: skip
+                if need and self._ground_next:
+                    aim = ground
+                self._ground_next = not (need and self._ground_next)
             target = np.array([aim[0], aim[1], -aim[2]])
             x = target - origin
             nx = float(np.linalg.norm(x))
             R_WS = frame_W(x / nx, R_WB[:, 1]) if nx > 1e-6 else R_WB @ self.R_BS
         else:
-            need = True
             R_WS = R_WB @ self.R_BS
-        emit = need and self.budget >= 1.0 - BUDGET_EPS
         n = P.pixels * P.pixels
         image = np.full(n, np.inf, dtype=np.float32)
         bore = R_WS[:, 0].copy()

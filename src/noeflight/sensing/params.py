@@ -126,20 +126,19 @@ class LaserSensorParams(IdealSensorParams):
     max_range_m: float = 600.0
     noise_m: float = 0.05
     latency_s: float = 0.0  # time of flight: nothing at these ranges
-    # The unsteered boresight: 5 deg below the body x axis meets level ground ~40 m ahead at
-    # 10 ft (sensor ~3.5 m up), the steered laser's look-ahead at 15 kt (aim_lookahead_s).
-    look_down_deg: float = 5.0
+    # The unsteered boresight: along the body x axis (the "fixed forward laser"), its raster
+    # +-4 deg about the flight direction in level flight.
+    look_down_deg: float = 0.0
     # True: pointed each frame by the guidance's output (sensing/laser.py, aim_point);
     # False: fixed to the body along look_down_deg (the "fixed forward laser").
     steered: bool = True
     # Emission budget: the fraction of its frames in which it may emit (covertness).
     max_duty: float = 0.1
-    # Where it is aimed: this far ahead along the selected path (seconds at the nominal
-    # speed), at the altitude profile's commanded height; see aim_point.
-    aim_lookahead_s: float = 4.0
-    # The budget a steered laser may save up while it has nothing to look at (frames); it
-    # never exceeds max_duty over the flight (it starts empty and gains max_duty a frame).
-    max_burst: int = 3
+    # Where it is aimed (laser.py): the flight volume this far ahead along the selected path
+    # (seconds at the nominal speed: 6 s is 46 m at 15 kt, beyond the stopping distance of
+    # ~28 m, and the 8 deg raster spans +-3.2 m about the commanded altitude there), in turn
+    # with the nearest unknown ground of the path's corridor within it.
+    aim_lookahead_s: float = 6.0
 
 
 SENSOR_PARAMS_OF_KIND = {
