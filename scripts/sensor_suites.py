@@ -20,7 +20,8 @@ the poles, first holds a height within ``WIRE_DETECT_BAND_M`` of the wire's.
 
 Per suite: reached (success) and collisions with 95 % Wilson intervals, flights with a near
 miss (Wilson), path length over nominal (reached flights: the distance flown over the
-progress made along the route, 1 = the route itself; mean with a 95 % normal interval), emission fraction (mean, 95 % t-interval), and the wire-detection distances.
+progress made along the route, 1 = the route itself; mean with a 95 % normal interval),
+emission fraction (mean, 95 % normal interval), and the wire-detection distances.
 """
 
 from __future__ import annotations
