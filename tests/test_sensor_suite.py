@@ -180,29 +180,31 @@ def test_wires_carry_few_features():
     assert classify(pts).tolist() == [WIRE, OTHER, TERRAIN]
 
 
-def fused_flat_flight(confirm: int, frames: int = 60, seed: int = 4):
+def fused_flat_flight(fusion: FusionParams, frames: int = 60, seed: int = 4):
     """A passive imager flown north at 8 m/s over flat empty ground, 3.5 m up, its frames
-    fused with ``confirm`` returns to confirm a cell. Returns the database."""
+    fused with ``fusion``. Returns the database."""
     scene = TriangleScene(ground(0.0))
     s = passive(scene, seed=seed, classifier=ground_at_zero, feature_density=0.5,
                 look_down_deg=10.0, disparity_sigma_px=1.0, max_rel_sigma=0.2)  # fmt: skip
     db = InertialDatabase(lambda n, e: np.zeros(np.shape(n)), (0.0, 0.0), DatabaseParams())
-    fusion = SuiteFusion(db, FusionParams(confirm_returns=confirm))
+    fuser = SuiteFusion(db, fusion)
     for k in range(frames):
         p = np.array([0.8 * k - 40.0, 0.0, -3.5])
-        fusion.fuse(s.scan(p, IDENTITY, np.array([8.0, 0.0, 0.0]), 0.1 * k))
+        fuser.fuse(s.scan(p, IDENTITY, np.array([8.0, 0.0, 0.0]), 0.1 * k))
     return db
 
 
 def test_noisy_passive_returns_raise_no_phantom_obstacle():
-    db = fused_flat_flight(confirm=3)
+    db = fused_flat_flight(FusionParams())
     assert db.seen.sum() > 200  # the ground near the track is mapped
-    # an obstacle to the guidance: a rise above the terrain bar (the prior, 0) by more than
-    # obstacle_rise_m (1 m by default); none anywhere
-    assert float(db.heights[db.seen].max()) < 0.5
-    # the plain max rule on the same returns (one return is enough) does raise some
-    plain = fused_flat_flight(confirm=1)
-    assert float(plain.heights[plain.seen].max()) > float(db.heights[db.seen].max())
+    # no rise at all that the guidance could take for something standing (obstacle_rise_m is
+    # 3 m; the altitude profile follows smaller rises): within 0.5 m above the true ground,
+    # and no hole below the prior (exact here: prior_error 0)
+    h = db.heights[db.seen]
+    assert float(h.max()) < 0.5 and float(h.min()) >= 0.0
+    # the literal max rule on the same returns (one return raises a cell) does raise some
+    plain = fused_flat_flight(FusionParams(confirm_returns=1, height_sigmas=0.0))
+    assert float(plain.heights[plain.seen].max()) > 1.0
 
 
 def test_passive_carving_never_declares_an_obstacle_free():

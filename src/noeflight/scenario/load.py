@@ -29,7 +29,6 @@ from noeflight.scenario.schema import (
     CROWN_BASE_FRACTION,
     EAVE_FRACTION,
     REGION_KINDS,
-    SENSOR_FORMS,
     TERRAIN_KINDS,
     Scenario,
 )
@@ -70,8 +69,6 @@ def parse_key(key: str) -> Loc:
 
 def _strip_tags(loc: Loc) -> tuple[Loc, str | None]:
     """Drop the discriminated union's tag pydantic puts in a location; return it too."""
-    if len(loc) >= 2 and loc[0] == "sensor" and loc[1] in SENSOR_FORMS:
-        loc = loc[:1] + loc[2:]
     if len(loc) >= 2 and loc[0] == "terrain" and loc[1] in TERRAIN_KINDS:
         return loc[:1] + loc[2:], str(loc[1])
     if len(loc) >= 3 and loc[0] == "region" and isinstance(loc[1], int) and loc[2] in REGION_KINDS:

@@ -38,9 +38,10 @@ from pydantic import (
     StrictFloat,
     StrictInt,
     StrictStr,
-    Tag,
+    TypeAdapter,
     ValidationError,
     ValidationInfo,
+    WrapValidator,
     create_model,
     field_validator,
     model_validator,
@@ -835,6 +836,7 @@ SUITE_SENSOR_CHECKS: dict[str, dict[str, Any]] = {
     "name": {"max_length": NAME_MAX_CHARS},
     "latency_s": {"ge": 0, "le": 10},
     "feature_density": {"gt": 0, "le": 1},
+    "ground_feature_range_m": {"gt": 0, "le": 1000},
     "wire_feature_frac": {"ge": 0, "le": 1},
     "disparity_sigma_px": {"gt": 0, "le": 20},
     "baseline_s": {"gt": 0, "le": 10},
@@ -870,17 +872,22 @@ SensorEntry = Annotated[
     Discriminator("kind"),
 ]
 FusionTable = table_model("fusion", FusionParams, FUSION_CHECKS)
-SENSOR_FORMS = ("table", "suite")  # [sensor] or [[sensor]] (tags dropped from error lines)
+_SUITE = TypeAdapter(Annotated[tuple[SensorEntry, ...], Field(min_length=1)])
 
 
-def _sensor_form(value: Any) -> str:
-    return "suite" if isinstance(value, list | tuple) else "table"
+def _one_or_suite(value: Any, handler: Any) -> Any:
+    """A [sensor] table (a dict) is the one ideal sensor; a [[sensor]] list is a suite. Each
+    form is validated alone, so that an error names ``sensor.KEY`` or ``sensor[i].KEY``."""
+    if isinstance(value, list | tuple):
+        return _SUITE.validate_python(value)
+    if isinstance(value, SensorTable):
+        return value
+    return SensorTable.model_validate(value)
 
 
 SensorField = Annotated[
-    Annotated[SensorTable, Tag("table")]  # type: ignore[valid-type]
-    | Annotated[tuple[SensorEntry, ...], Field(min_length=1), Tag("suite")],
-    Discriminator(_sensor_form),
+    SensorTable | Annotated[tuple[SensorEntry, ...], Field(min_length=1)],  # type: ignore[valid-type]
+    WrapValidator(_one_or_suite),
 ]
 
 
@@ -996,9 +1003,12 @@ class Scenario(_Model):
     def _sensor_list_consistent(self) -> Scenario:
         # each sensor's latency is a whole number of base ticks (the loop counts ticks), and
         # the names that the pictures and the sensor log use are distinct
-        if not isinstance(self.sensor, tuple):
-            return self
         problems = _Problems()
+        if not isinstance(self.sensor, tuple):
+            if self.fusion is not None:
+                problems.add(("fusion",), "applies to a [[sensor]] list only (there is none)")
+            problems.raise_if_any("Scenario")
+            return self
         base = self.sim.base_rate_hz
         names: set[str] = set()
         for i, s in enumerate(self.sensor):

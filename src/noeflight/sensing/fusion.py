@@ -17,7 +17,10 @@ docs/sensing.md, "Fusion", says why.
   along a ray of vertical component d_z): a ray grazing flat ground, whose range error moves
   its point up or down, can raise a cell only where it is confidently above; a ray meeting a
   tree's or a wall's side (d_z ~ 0) keeps its height, its range error moving it along the
-  ground instead (the obstacle blurred by sigma_r, never lowered).
+  ground instead (the obstacle blurred by sigma_r, never lowered). A passive confirmation
+  never puts a cell below the prior less its stated error (``prior - prior_error``): a range
+  overestimated along a grazing ray ends below the ground, and a cell confirmed by three such
+  returns would be a hole in the terrain the altitude profile follows.
 - **Passive carving** stops ``carve_sigmas`` sigma_r short of the measured range: the surface
   may be nearer than measured, and a ray carved past it would declare an obstacle's cell free.
   A cell is made known by a passive ray only along its measured part.
@@ -35,7 +38,7 @@ from noeflight.sensing.params import FusionParams
 
 
 @njit(cache=True)
-def _fuse_passive(points, lower, n0, e0, inv_cell, top, heights, seen, replace_prior):
+def _fuse_passive(points, lower, n0, e0, inv_cell, top, heights, seen, floor, replace_prior):
     """Insert each point's height less ``lower`` (its height uncertainty's margin) into its
     cell's top-K (descending) and, where K returns have landed, apply the K-th highest with the
     max rule. Returns the cells raised or first seen."""
@@ -61,6 +64,8 @@ def _fuse_passive(points, lower, n0, e0, inv_cell, top, heights, seen, replace_p
         c = top[i, j, K - 1]
         if c == -np.inf:
             continue  # fewer than K returns so far
+        if c < floor[i, j]:
+            c = floor[i, j]  # not below what the prior's own error allows
         if not seen[i, j]:
             seen[i, j] = True
             if replace_prior or c > heights[i, j]:
@@ -79,6 +84,12 @@ class SuiteFusion:
         self.db = database
         self.params = params if params is not None else FusionParams()
         self.top = database.add_layer(-np.inf, np.float32, depth=self.params.confirm_returns)
+
+    @property
+    def floor(self) -> np.ndarray:
+        """The lowest height a passive confirmation may give a cell: the prior less its stated
+        error (module docstring)."""
+        return self.db.prior - self.db.prior_error
 
     def fuse(self, frame: SensorFrame) -> int:
         """One frame into the database; returns the cells whose value changed or were first
@@ -102,6 +113,7 @@ class SuiteFusion:
                 self.top,
                 db.heights,
                 db.seen,
+                self.floor,
                 db.params.sensor_replaces_prior,
             )
         )

@@ -109,7 +109,8 @@ class SensorSuite:
         self.dt = 1.0 / base_hz
         self._queue: list[tuple[int, int, int, SensorFrame]] = []  # (due, capture k, i, frame)
         self._rows: dict[str, list] = {c: [] for c in SENSOR_LOG_COLUMNS}
-        self.latest: dict[str, SensorFrame] = {}  # each sensor's last frame (the pictures)
+        # each sensor's last frame, a laser's last emitting one (the pictures)
+        self.latest: dict[str, SensorFrame] = {}
         self.laser_looks: list[tuple[float, np.ndarray]] = []  # (t, aim) of emitted frames
         self.frames = [0] * len(self.sensors)
         self.emitted = [0] * len(self.sensors)
@@ -156,7 +157,8 @@ class SensorSuite:
         self.frames[i] += 1
         self.emitted[i] += int(frame.emitted)
         self.returns[i] += len(frame.points_W)
-        self.latest[frame.name] = frame
+        if frame.kind != "laser" or frame.emitted or frame.name not in self.latest:
+            self.latest[frame.name] = frame  # a laser's: its last emitting frame
         if frame.emitted and frame.aim_W is not None:
             self.laser_looks.append((frame.t_s, frame.aim_W.copy()))
         rows = self._rows

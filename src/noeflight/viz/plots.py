@@ -217,9 +217,24 @@ def snapshot_figure(snap, params: VizParams | None = None, cell_m: float = 2.0):
     Left: the range image as the sensor sees it (row 0 at the top, no return in grey).
     Right: the database's altitudes (Sec. III.C, [i, j] = [north, east] cells of ``cell_m``
     from the SW corner ``db_origin_ne``), cells never seen by the sensor hatched over, and
-    the helicopter's position.
+    the helicopter's position. With a [[sensor]] suite: one panel per sensor's latest image,
+    and the points the lasers were aimed at when they emitted marked on the database.
     """
     params = params or VizParams()
+    images = getattr(snap, "sensor_images", None) or {}
+    if images:
+        from .sensors import draw_sensor_images
+
+        k = len(images)
+        fig, axes = plt.subplots(1, k + 1, figsize=(5.5 * (k + 1), 5), dpi=params.dpi)
+        draw_sensor_images(fig, axes[:-1], snap)
+        _database_panel(fig, axes[-1], snap, cell_m)
+        aims = getattr(snap, "laser_aims", None)
+        if aims is not None and len(aims):
+            axes[-1].plot(aims[:, 1], aims[:, 0], "x", color="magenta", ms=4, label="laser aims")
+            axes[-1].legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
+        return fig
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 5), dpi=params.dpi)
     img = np.asarray(snap.range_image, dtype=float)
     masked = np.ma.masked_invalid(np.where(np.isfinite(img), img, np.nan))
@@ -229,6 +244,12 @@ def snapshot_figure(snap, params: VizParams | None = None, cell_m: float = 2.0):
     a0.set_title(f"range image, t = {snap.t:.1f} s")
     a0.set_xlabel("pixel column (azimuth)")
     a0.set_ylabel("pixel row (elevation)")
+    _database_panel(fig, a1, snap, cell_m)
+    fig.tight_layout()
+    return fig
+
+
+def _database_panel(fig, a1, snap, cell_m: float) -> None:
     H = np.asarray(snap.db_heights, dtype=float)
     n0, e0 = snap.db_origin_ne
     size_n, size_e = H.shape[0] * cell_m, H.shape[1] * cell_m
@@ -253,8 +274,6 @@ def snapshot_figure(snap, params: VizParams | None = None, cell_m: float = 2.0):
     a1.set_title(f"inertial database: {_pct(~unseen)} seen (outlined in red)", fontsize=11)
     a1.set_xlabel("east (m)")
     a1.set_ylabel("north (m)")
-    fig.tight_layout()
-    return fig
 
 
 def _pct(mask: np.ndarray) -> str:

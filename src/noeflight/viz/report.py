@@ -235,6 +235,10 @@ def _draw(job: tuple):
         return job, save_topview(result, scene, out / TOPVIEW_FILE, params)
     if kind == "plot":
         return job, save_plot(job[1], result, scene, out, params)
+    if kind == "sensors":  # a [[sensor]] suite's laser pointing and duty (viz/sensors.py)
+        from .sensors import SENSORS_FILE, save_sensors
+
+        return job, save_sensors(result, out / SENSORS_FILE, params)
     snap = result.snapshots[job[1]]
     fig = snapshot_figure(snap, params)
     path = out / f"{snapshot_name(snap.t)}.png"
@@ -276,6 +280,8 @@ def write_outputs(
     # the costliest first, so that the workers finish together
     jobs = [("view3d",), ("topview",)] + [("plot", name) for name in PLOT_NAMES]
     jobs += [("snapshot", i) for i in range(len(result.snapshots))]
+    if getattr(result, "sensor_log", None) is not None:
+        jobs.append(("sensors",))
     _JOB = (result, scene, params, out)
     try:
         done = _draw_all(jobs, int(params.picture_processes))
@@ -283,6 +289,8 @@ def write_outputs(
         _JOB = None
     pictures: dict[str, Path] = {"topview": done[("topview",)]}
     pictures.update({name: done[("plot", name)] for name in PLOT_NAMES})
+    if ("sensors",) in done:
+        pictures["sensors"] = done[("sensors",)]
     snaps = [(s.t, done[("snapshot", i)]) for i, s in enumerate(result.snapshots)]
     files = dict(pictures)
     files.update({path.stem: path for _, path in snaps})
