@@ -309,3 +309,63 @@ def test_sensor_list_in_a_scenario():
     assert s.sensor_params().fov_deg == PassiveSensorParams().fov_deg  # the primary
     assert [p.name for p in s.sensor_list()] == ["passive0", "laser1"]
     assert loads_scenario(head).sensor_list() is None  # no list: the one ideal sensor
+
+
+SUITE_FLIGHT = """
+name = "suite-flight"
+seed = 5
+[flight]
+max_time_s = 8
+[route]
+waypoints = [[0, 0], [200, 0]]
+[[tree]]
+at = [60, 4]
+height_m = 12
+crown_radius_m = 3
+[[sensor]]
+kind = "passive"
+[[sensor]]
+kind = "laser"
+max_duty = 0.2
+"""
+
+
+def test_a_suite_flight_is_seeded_budgeted_logged_and_saved(tmp_path):
+    from noeflight.sim.loop import fly
+    from noeflight.sim.result import FlightResult
+
+    sc = loads_scenario(SUITE_FLIGHT)
+    a = fly(sc, snapshots=[4.0], sensor_threads=1)
+    b = fly(sc, snapshots=[4.0], sensor_threads=1)
+    assert a.log.equals(b.log) and a.events == b.events  # same seed, same flight
+    assert a.sensor_log.to_pandas().equals(b.sensor_log.to_pandas())  # (NaN aims equal)
+    s = a.summary
+    laser = s["sensors"]["laser1"]
+    # 10 Hz for 8 s: 81 frames (t = 0 .. 8 s), at most 20 % of them emitting
+    assert laser["frames"] == 81 and laser["emitting_frames"] == 16
+    assert s["emission_frac"] == pytest.approx(16 * 0.1 / s["flight_time_s"])
+    assert s["sensors"]["passive0"]["returns"] > 1000
+    log = a.sensor_log.to_pydict()
+    assert sum(log["emitted"]) == 16 and set(log["sensor"]) == {"passive0", "laser1"}
+    # every passive frame enters the database latency_s = 0.2 s after it is taken (t = 0: at once)
+    lag = [f - t for t, f, k in zip(log["t_s"], log["fused_t_s"], log["kind"]) if k == "passive"]
+    assert lag[0] == 0.0 and all(x == pytest.approx(0.2) for x in lag[1:])
+    snap = a.snapshots[0]
+    assert set(snap.sensor_images) == {"passive0", "laser1"} and len(snap.laser_aims) >= 7
+    a.save(tmp_path)
+    back = FlightResult.load(tmp_path)
+    assert back.sensor_log.to_pandas().equals(a.sensor_log.to_pandas())
+    np.testing.assert_array_equal(back.snapshots[0].sensor_images["laser1"],
+                                  snap.sensor_images["laser1"])  # fmt: skip
+    np.testing.assert_array_equal(back.snapshots[0].laser_aims, snap.laser_aims)
+
+
+def test_the_spec_example_of_a_sensor_list_is_accepted():
+    from pathlib import Path
+
+    spec = (Path(__file__).parents[1] / "docs" / "spec" / "scenario.md").read_text()
+    blocks = spec.split("```toml\n")[1:]
+    example = next(b.split("```")[0] for b in blocks if "[[sensor]]" in b)
+    s = loads_scenario('name = "x"\n[route]\nwaypoints = [[0, 0], [100, 0]]\n' + example)
+    passive_p, laser_p = s.sensor_list()
+    assert passive_p.kind == "passive" and laser_p.steered and laser_p.max_duty == 0.1
