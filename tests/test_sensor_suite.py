@@ -348,7 +348,8 @@ def test_a_suite_flight_is_seeded_budgeted_logged_and_saved(tmp_path):
     log = a.sensor_log.to_pydict()
     assert sum(log["emitted"]) == 16 and set(log["sensor"]) == {"passive0", "laser1"}
     # every passive frame enters the database latency_s = 0.2 s after it is taken (t = 0: at once)
-    lag = [f - t for t, f, k in zip(log["t_s"], log["fused_t_s"], log["kind"]) if k == "passive"]
+    rows = zip(log["t_s"], log["fused_t_s"], log["kind"], strict=True)
+    lag = [f - t for t, f, k in rows if k == "passive"]
     assert lag[0] == 0.0 and all(x == pytest.approx(0.2) for x in lag[1:])
     snap = a.snapshots[0]
     assert set(snap.sensor_images) == {"passive0", "laser1"} and len(snap.laser_aims) >= 7
@@ -364,8 +365,8 @@ def test_the_spec_example_of_a_sensor_list_is_accepted():
     from pathlib import Path
 
     spec = (Path(__file__).parents[1] / "docs" / "spec" / "scenario.md").read_text()
-    blocks = spec.split("```toml\n")[1:]
-    example = next(b.split("```")[0] for b in blocks if "[[sensor]]" in b)
+    blocks = [b.split("```")[0] for b in spec.split("```toml\n")[1:]]
+    example = next(b for b in blocks if "[[sensor]]" in b)
     s = loads_scenario('name = "x"\n[route]\nwaypoints = [[0, 0], [100, 0]]\n' + example)
     passive_p, laser_p = s.sensor_list()
     assert passive_p.kind == "passive" and laser_p.steered and laser_p.max_duty == 0.1
