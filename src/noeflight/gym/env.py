@@ -192,6 +192,7 @@ class NoeEnv(gym.Env):
             setup.sensor = TrueMapSensor(
                 setup.world, setup.database, self.params.true_map_samples_per_cell
             )
+            setup.suite = None  # the true map stands in for a [[sensor]] suite too
         self.setup, self.law, self.scenario_index = setup, law, index
         self._gp = gp
         self._dt = setup.schedule.dt
