@@ -240,11 +240,11 @@ def test_laser_budget_emissions_and_aim():
     assert all(sum(emitted[: k + 1]) <= 0.1 * (k + 1) + 1e-9 for k in range(95))
     # steered: the nearest unknown point of the corridor, on the ground
     aim, need = aim_point((0.0, 0.0), (100.0, 0.0), 0.0, 30.0, 9.7, db)
-    assert need and aim.tolist() == [10.0, 0.0, 0.0]
+    assert need and aim.tolist() == [2.0, 0.0, 0.0]  # AIM_MIN_M: a cell ahead
     i, j, _ = db.cell_index(np.arange(0, 40.0, 1.0), np.zeros(40))
     db.ceiling[i, j] = 5.0  # the centre line is known out to 40 m: the left edge comes next
     aim, need = aim_point((0.0, 0.0), (100.0, 0.0), 0.0, 30.0, 9.7, db)
-    assert need and aim.tolist() == [10.0, -9.7, 0.0]
+    assert need and aim.tolist() == [2.0, -9.7, 0.0]
     db.ceiling[:] = 5.0
     aim, need = aim_point((0.0, 0.0), (100.0, 0.0), 0.0, 30.0, 9.7, db)
     assert not need and aim[:2].tolist() == pytest.approx([30.0, 0.0])
@@ -264,14 +264,17 @@ def test_steered_laser_looks_at_the_flight_volume_and_the_unknown_ground_in_turn
     frames = [laser.scan(pose, IDENTITY, Out(), db) for _ in range(16)]
     assert [f.emitted for f in frames] == [False, False, False, True] * 4
     aims = [f.aim_W.tolist() for f in frames if f.emitted]
-    # from the mount 4.5 m ahead: the unknown ground 10 m on, then the volume 46 m on at 5 m
-    assert aims[0] == pytest.approx([14.5, 0.0, 0.0]) and aims[1] == pytest.approx([50.5, 0, 5])
+    # from the mount 4.5 m ahead: the unknown ground 2 m on, then the volume 46 m on at 5 m
+    assert aims[0] == pytest.approx([6.5, 0.0, 0.0]) and aims[1] == pytest.approx([50.5, 0, 5])
     assert aims[2] == aims[0] and aims[3] == aims[1]
     ground_frame = next(f for f in frames if f.emitted)
     # its beams land on the ground around the aim point (noise 5 cm: within 5 sigma)
     assert np.abs(ground_frame.points_W[:, 2]).max() < 5 * 0.05
     central = int(np.argmax(ground_frame.dirs_W @ ground_frame.boresight_W))
-    assert ground_frame.points_W[central, :2] == pytest.approx([14.5, 0.0], abs=0.3)
+    assert ground_frame.points_W[central, :2] == pytest.approx([6.5, 0.0], abs=0.3)
+    # hovering (slower than GROUND_FIRST_MPS): the unknown ground at every emission
+    hover = [laser.scan(pose, IDENTITY, Out(), db, v_W=np.zeros(3)) for _ in range(8)]
+    assert [f.aim_W.tolist() for f in hover if f.emitted] == [pytest.approx([6.5, 0, 0])] * 2
     db.ceiling[:] = 5.0  # everything known: the flight volume only
     more = [laser.scan(pose, IDENTITY, Out(), db) for _ in range(8)]
     assert [f.aim_W.tolist() for f in more if f.emitted] == [pytest.approx([50.5, 0, 5])] * 2

@@ -17,8 +17,9 @@ point; Fig. 4's commanded altitude) decides, in turn:
   the nominal speed, at the altitude profile's commanded height: what the body will fly
   through, where a wire or a tree straight ahead stands at the passive imager's focus of
   expansion (no range there);
-- **the corridor's unknown ground** (``aim_point``), when there is any: the nearest point,
-  out to the same look-ahead, of the path's centre line or its two edges (the helicopter's
+- **the corridor's unknown ground** (``aim_point``), when there is any (every emission when
+  the helicopter is slower than ``GROUND_FIRST_MPS``, a hover): the nearest point, from a
+  cell ahead of the mount out to the same look-ahead, of the path's centre line or its two edges (the helicopter's
   half-width plus the guidance's safety margin either side) whose database cell is still
   unknown (no return, never looked over), aimed at the ground there: the beams hit whatever
   stands in the corridor or land on the ground and carve it free back towards the helicopter.
@@ -37,10 +38,14 @@ from noeflight.sensing.frame import SensorFrame
 from noeflight.sensing.params import LaserSensorParams
 from noeflight.sensing.rangefinder import R_BS_of, pixel_rays_S
 
-# Aim samples along the path start this far ahead of the mount (nearer ground is under the
-# passive imager's lower field of view and the body's own footprint) and are one database
-# cell apart.
-AIM_MIN_M = 10.0
+# Aim samples along the path start one database cell ahead of the mount and are a cell
+# apart: at a hover start the unknown ground that holds the helicopter back is the blind band
+# just beyond the rotor tip (the rotor reaches 6.7 m ahead of the centre of gravity, 2.2 m
+# ahead of the nose-mounted laser).
+AIM_MIN_M = 2.0
+# Slower than this the flight volume ahead is not coming closer (and a passive imager has no
+# baseline): the corridor's unknown ground is looked at first, every emission.
+GROUND_FIRST_MPS = 1.0
 BUDGET_EPS = 1e-9  # float round-off of the budget's sum of max_duty steps
 
 
@@ -125,7 +130,10 @@ class LaserRanger:
         self.emissions = 0
         self._ground_next = True  # the turn of the corridor's unknown ground (module doc)
 
-    def scan(self, p_W, R_WB, gout, database, t_s: float = 0.0) -> SensorFrame:
+    def scan(self, p_W, R_WB, gout, database, t_s: float = 0.0, v_W=None) -> SensorFrame:
+        """One frame from the pose (``p_W``, ``R_WB``), the guidance's last output ``gout``
+        (None before the first cycle), the database and the velocity ``v_W`` (None: in
+        flight)."""
         P = self.params
         R_WB = np.asarray(R_WB, dtype=float)
         origin = np.asarray(p_W, dtype=float) + R_WB @ self.mount_B
@@ -139,7 +147,8 @@ class LaserRanger:
             if emit:
                 ground, need = aim_point(origin[:2], gout.path_end_ne, psi, self.lookahead_m,
                                          self.half_width_m, database)  # fmt: skip
-                if need and self._ground_next:
+                slow = v_W is not None and float(np.linalg.norm(v_W)) < GROUND_FIRST_MPS
+                if need and (self._ground_next or slow):
                     aim = ground
                 self._ground_next = not (need and self._ground_next)
             target = np.array([aim[0], aim[1], -aim[2]])

@@ -150,7 +150,7 @@ class SensorSuite:
         if isinstance(sensor, PassiveRanger):
             return sensor.scan(p_W, R_WB, v_W, t)
         if isinstance(sensor, LaserRanger):
-            return sensor.scan(p_W, R_WB, gout, self.database, t)
+            return sensor.scan(p_W, R_WB, gout, self.database, t, v_W)
         return sensor.scan(p_W, R_WB, t)
 
     def _record(self, i: int, frame: SensorFrame, R_WB, fused_t: float) -> None:
