@@ -21,8 +21,9 @@ point; Fig. 4's commanded altitude) decides, in turn:
   the helicopter is slower than ``GROUND_FIRST_MPS``, a hover): the nearest point, from a
   cell ahead of the mount out to the same look-ahead, of the path's centre line or its two
   edges (the helicopter's half-width plus the guidance's safety margin either side) whose
-  database cell is still unknown (no return, never looked over), aimed at the ground there: the beams hit whatever
-  stands in the corridor or land on the ground and carve it free back towards the helicopter.
+  database cell is still unknown (no return, never looked over), aimed at the ground there:
+  the beams hit whatever stands in the corridor or land on the ground and carve it free back
+  towards the helicopter.
 
 Unsteered (``steered = false``: the "fixed forward laser") it looks along the body's x axis
 tilted ``look_down_deg``.
