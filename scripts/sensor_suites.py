@@ -52,7 +52,13 @@ SUITES: dict[str, list[dict] | None] = {
         {"kind": "passive"},
         {"kind": "laser", "steered": True, "max_duty": LASER_DUTY},
     ],
+    # not in the default run: the steered laser allowed to emit in its first frame
+    "passive+steered-t0": [
+        {"kind": "passive"},
+        {"kind": "laser", "steered": True, "max_duty": LASER_DUTY, "budget_at_start": 1.0},
+    ],
 }
+DEFAULT_SUITES = ("ideal", "passive", "passive+fixed", "passive+steered")
 # The wire scenes: wire heights above the ground (m), radii (m), seeds
 WIRE_HEIGHTS_M = (8.0, 15.0)
 WIRE_RADII_M = (0.01, 0.02)
@@ -225,7 +231,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stride", type=int, default=4, help="every N-th scene of each family")
     ap.add_argument("--hills", type=int, default=2, help="hills seeds 1..N")
-    ap.add_argument("--suites", nargs="*", default=list(SUITES), choices=list(SUITES))
+    ap.add_argument("--suites", nargs="*", default=list(DEFAULT_SUITES), choices=list(SUITES))
     ap.add_argument("--no-wires", action="store_true")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", help="write every flight's row to this JSON file")

@@ -373,3 +373,14 @@ def test_the_spec_example_of_a_sensor_list_is_accepted():
     s = loads_scenario('name = "x"\n[route]\nwaypoints = [[0, 0], [100, 0]]\n' + example)
     passive_p, laser_p = s.sensor_list()
     assert passive_p.kind == "passive" and laser_p.steered and laser_p.max_duty == 0.1
+
+
+def test_a_budget_at_start_lets_the_laser_emit_in_its_first_frame():
+    scene = TriangleScene(ground(0.0))
+    db = InertialDatabase(lambda n, e: np.zeros(np.shape(n)), (0.0, 0.0), DatabaseParams())
+    p = LaserSensorParams(name="l", max_duty=0.1, steered=False, budget_at_start=1.0)
+    laser = LaserRanger(p, scene, np.random.default_rng(0), lookahead_m=46.0, half_width_m=9.7)
+    emitted = [laser.scan(np.array([0, 0, -3.5]), IDENTITY, None, db).emitted for _ in range(30)]
+    # frames 0, 9, 19, 29: one more than max_duty allows, never more
+    assert [k for k, e in enumerate(emitted) if e] == [0, 9, 19, 29]
+    assert all(sum(emitted[: k + 1]) <= 0.1 * (k + 1) + 1.0 + 1e-9 for k in range(30))

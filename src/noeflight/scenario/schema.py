@@ -843,6 +843,7 @@ SUITE_SENSOR_CHECKS: dict[str, dict[str, Any]] = {
     "min_baseline_m": {"ge": 0, "le": 100},
     "max_rel_sigma": {"gt": 0, "le": 1},
     "max_duty": {"ge": 0, "le": 1},
+    "budget_at_start": {"ge": 0, "le": 10},
     "aim_lookahead_s": {"gt": 0, "le": 60},
 }
 FUSION_CHECKS: dict[str, dict[str, Any]] = {

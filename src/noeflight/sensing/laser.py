@@ -5,9 +5,9 @@ sensor"). docs/sensing.md, "The steered laser", gives the reasons.
 Each frame it may emit a raster of ``pixels`` x ``pixels`` beams over ``fov_deg`` (a pinhole
 raster, as ``rangefinder.pixel_rays_S``) around its aim, accurate (``noise_m``) and long
 (``max_range_m``). Its emissions are budgeted: it gains ``max_duty`` of a frame each frame,
-starts with none and spends one frame per emission, emitting as soon as it holds one; so from
-the start of the flight to any moment its emitting frames are at most ``max_duty`` of its
-frames.
+starts with ``budget_at_start`` (none by default) and spends one frame per emission, emitting
+as soon as it holds one; so from the start of the flight to any moment its emitting frames
+are at most ``max_duty`` of its frames (plus ``budget_at_start`` frames).
 
 Where it looks, when steered, the guidance's output of the cycle before (Fig. 3's selected 2D
 path, from the helicopter towards the path segment's end: the reference point or the turning
@@ -126,7 +126,7 @@ class LaserRanger:
         self.reset()
 
     def reset(self) -> None:
-        self.budget = 0.0  # frames of emission in hand
+        self.budget = self.params.budget_at_start  # frames of emission in hand
         self.frames = 0
         self.emissions = 0
         self._ground_next = True  # the turn of the corridor's unknown ground (module doc)

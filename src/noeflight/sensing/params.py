@@ -134,6 +134,10 @@ class LaserSensorParams(IdealSensorParams):
     steered: bool = True
     # Emission budget: the fraction of its frames in which it may emit (covertness).
     max_duty: float = 0.1
+    # Frames of emission in hand at t = 0. 0: its emitting frames are at most max_duty of its
+    # frames at every moment, the first emission 1 / max_duty frames in; 1: it may emit in
+    # its first frame, and its duty over a flight of N frames is at most max_duty + 1 / N.
+    budget_at_start: float = 0.0
     # Where it is aimed (laser.py): the flight volume this far ahead along the selected path
     # (seconds at the nominal speed: 6 s is 46 m at 15 kt, beyond the stopping distance of
     # ~28 m, and the 8 deg raster spans +-3.2 m about the commanded altitude there), in turn
