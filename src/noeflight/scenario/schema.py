@@ -873,12 +873,14 @@ SensorEntry = Annotated[
     Discriminator("kind"),
 ]
 FusionTable = table_model("fusion", FusionParams, FUSION_CHECKS)
-_SUITE = TypeAdapter(Annotated[tuple[SensorEntry, ...], Field(min_length=1)])
+SensorSuite = Annotated[tuple[SensorEntry, ...], Field(min_length=1)]
+_SUITE = TypeAdapter(SensorSuite)
 
 
-def _one_or_suite(value: Any, handler: Any) -> Any:
+def _one_or_suite(value: Any, _handler: Any) -> Any:
     """A [sensor] table (a dict) is the one ideal sensor; a [[sensor]] list is a suite. Each
-    form is validated alone, so that an error names ``sensor.KEY`` or ``sensor[i].KEY``."""
+    form is validated alone (not as a union, whose errors would name both forms), so that an
+    error names ``sensor.KEY`` or ``sensor[i].KEY``."""
     if isinstance(value, list | tuple):
         return _SUITE.validate_python(value)
     if isinstance(value, SensorTable):
@@ -887,7 +889,7 @@ def _one_or_suite(value: Any, handler: Any) -> Any:
 
 
 SensorField = Annotated[
-    SensorTable | Annotated[tuple[SensorEntry, ...], Field(min_length=1)],  # type: ignore[valid-type]
+    SensorTable | SensorSuite,  # type: ignore[valid-type]
     WrapValidator(_one_or_suite),
 ]
 

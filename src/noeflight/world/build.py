@@ -201,6 +201,8 @@ def build_world(
         raise ScenarioError(problems)
     solids = [s.solid(terrain) for s in specs]
     sensor = _get(scenario, "sensor")
+    if isinstance(sensor, list | tuple):  # a [[sensor]] suite: one world, the first's caster
+        sensor = sensor[0] if sensor else None
     world = World(
         terrain,
         solids,
