@@ -154,8 +154,8 @@ def test_flat_ground_far_away_is_featureless():
         r = np.where(np.isfinite(f.image.ravel()), f.image.ravel(), np.nan)
         true = s.camera.scan(np.zeros(3), IDENTITY).ranges.ravel()
         assert np.all(np.isnan(r[true >= 60.0]))  # nothing beyond the texture range
-        bins = np.clip((true // 10).astype(int), 0, 7)
         ok = np.isfinite(true)
+        bins = np.clip((np.where(ok, true, 0.0) // 10).astype(int), 0, 7)
         np.add.at(cand, bins[ok], 1)
         np.add.at(counts, bins[ok & np.isfinite(r)], 1)
     frac = counts[1:5] / cand[1:5]  # 10-50 m: 0.5 x (1 - r/60) at the bin centres
@@ -346,7 +346,8 @@ def test_a_suite_flight_is_seeded_budgeted_logged_and_saved(tmp_path):
     laser = s["sensors"]["laser1"]
     # 10 Hz for 8 s: 81 frames (t = 0 .. 8 s), at most 20 % of them emitting
     assert laser["frames"] == 81 and laser["emitting_frames"] == 16
-    assert s["emission_frac"] == pytest.approx(16 * 0.1 / s["flight_time_s"])
+    # emitting at t = 0.4, 0.9, 1.4, ... 7.9 s, 0.1 s each, over the 8 s flight
+    assert s["emission_frac"] == pytest.approx(16 * 0.1 / 8.0)
     assert s["sensors"]["passive0"]["returns"] > 1000
     log = a.sensor_log.to_pydict()
     assert sum(log["emitted"]) == 16 and set(log["sensor"]) == {"passive0", "laser1"}

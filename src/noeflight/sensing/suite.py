@@ -114,6 +114,7 @@ class SensorSuite:
         self.laser_looks: list[tuple[float, np.ndarray]] = []  # (t, aim) of emitted frames
         self.frames = [0] * len(self.sensors)
         self.emitted = [0] * len(self.sensors)
+        self.emit_times: list[list[float]] = [[] for _ in self.sensors]  # emitting frames' t
         self.returns = [0] * len(self.sensors)
 
     @property
@@ -156,6 +157,8 @@ class SensorSuite:
     def _record(self, i: int, frame: SensorFrame, R_WB, fused_t: float) -> None:
         self.frames[i] += 1
         self.emitted[i] += int(frame.emitted)
+        if frame.emitted:
+            self.emit_times[i].append(frame.t_s)
         self.returns[i] += len(frame.points_W)
         if frame.kind != "laser" or frame.emitted or frame.name not in self.latest:
             self.latest[frame.name] = frame  # a laser's: its last emitting frame
@@ -185,13 +188,20 @@ class SensorSuite:
         return pa.table({c: self._rows[c] for c in SENSOR_LOG_COLUMNS})
 
     def summary(self, flight_time_s: float) -> dict:
-        """summary.json's sensing figures: ``emission_frac`` (the fraction of the flight time
-        any active sensor was emitting: covertness), and per sensor its frames, emitting
-        frames, duty and returns."""
+        """summary.json's sensing figures: ``emission_frac``, the fraction of the flight time
+        a laser was emitting (each emitting frame emits for one frame period, the last one
+        cut at the flight's end; with several lasers, the largest): covertness; and per
+        sensor its frames, emitting frames, duty (emitting frames over frames) and returns."""
         per = {}
-        emit_s = 0.0
-        for p, per_k, f, e, r in zip(
-            self.params, self.periods, self.frames, self.emitted, self.returns, strict=True
+        frac = 0.0
+        for p, per_k, f, e, r, times in zip(
+            self.params,
+            self.periods,
+            self.frames,
+            self.emitted,
+            self.returns,
+            self.emit_times,
+            strict=True,
         ):
             per[p.name] = {
                 "kind": p.kind,
@@ -200,7 +210,8 @@ class SensorSuite:
                 "duty": (e / f) if f else 0.0,
                 "returns": int(r),
             }
-            if p.kind == "laser":
-                emit_s = max(emit_s, e * per_k * self.dt)
-        frac = min(1.0, emit_s / flight_time_s) if flight_time_s > 0 else 0.0
+            if p.kind == "laser" and flight_time_s > 0:
+                period = per_k * self.dt
+                on = sum(min(period, max(0.0, flight_time_s - t)) for t in times)
+                frac = max(frac, on / flight_time_s)
         return {"emission_frac": frac, "sensors": per}
