@@ -87,6 +87,8 @@ SYMBOL_CLAIM = re.compile(
     r"(?<![\w.])(" + "|".join(map(re.escape, SYMBOLS)) + rf")(?:\s*=\s*|\s+)({NUMBER})(?![\w.])"
 )
 TABLE_NAME = re.compile(r"`\[\[?([a-z_]+)\]\]?`")
+# a section of one kind of a table of kinds: "### The laser, `[[sensor]]` `kind = "laser"`"
+KIND_NAME = re.compile(r'`kind = "([a-z_-]+)"`')
 DEFAULT_HEADERS = ("default", "as built")
 
 
@@ -128,7 +130,11 @@ def _params() -> dict[str, dict[str, Param]]:
         models = _models(info.annotation)
         if not models:
             continue
-        groups = [(table, models)] + [(f"{table}:{_kind(m)}", [m]) for m in models if _kind(m)]
+        # a table that is either one plain table or a list of kinds ([sensor] or [[sensor]]):
+        # table.key names the plain table's field, table:KIND the kind's
+        plain = [m for m in models if not _kind(m)]
+        groups = [(table, plain or models)]
+        groups += [(f"{table}:{_kind(m)}", [m]) for m in models if _kind(m)]
         # the kind a table of kinds has when none is given: that of the scenario's default
         default_kind = getattr(info.default, "kind", None)
         for name, group in groups:
@@ -168,6 +174,10 @@ def resolve(key: str, context: tuple[str, ...] = ()) -> Param | str | None:
         if table not in PARAMS:
             return None
         return PARAMS[table].get(field, f"`{key}`: {table} has no field {field!r}")
+    # the section's own kind first (its context lists the most specific table first)
+    for t in context[:1]:
+        if ":" in t and key in PARAMS.get(t, {}):
+            return PARAMS[t][key]
     for tables in (context, [t for t in PARAMS if ":" not in t]):
         found = [PARAMS[t][key] for t in tables if key in PARAMS.get(t, {})]
         if len(found) == 1:
@@ -272,6 +282,8 @@ def page_problems(text: str, page: str = "<page>", markdown: bool = True) -> lis
             flush()
         if starts_section:
             context = tuple(TABLE_NAME.findall(stripped))
+            kinds = KIND_NAME.findall(stripped)
+            context = tuple(f"{t}:{k}" for t in context for k in kinds) + context
         if stripped.startswith("|"):
             cells = _cells(stripped)
             if header is None:

@@ -161,12 +161,15 @@ def build_world(
     if problems:
         raise ScenarioError(problems)
     solids = [s.solid(terrain) for s in specs]
+    sensor = scenario.sensor
+    if isinstance(sensor, tuple):  # a [[sensor]] suite: one world, the first's caster
+        sensor = sensor[0]
     world = World(
         terrain,
         solids,
         extent,
         prior_posting_m=posting,
-        ray_caster=scenario.sensor.ray_caster,
+        ray_caster=sensor.ray_caster,
     )
     problems = start_problems(scenario, world, src)
     if problems:
