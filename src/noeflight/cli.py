@@ -437,7 +437,11 @@ def _world_builder() -> Any:
 
 
 def main() -> None:
-    """The console script ``noe``."""
+    """The console script ``noe``: prunes the numba cache folders of old source states
+    (``noeflight._jit``; importing the package never touches them), then runs the command."""
+    from noeflight._jit import prune_cache_dirs
+
+    prune_cache_dirs()
     app()
 
 

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from numba import njit
+
+from noeflight._jit import njit
 
 # Below this ||v_Hd|| (m/s) the desired horizontal velocity is treated as zero: Eqs. (15)-(16)
 # divide by ||v_Hd||^2, and 1e-9 m/s is far below any speed the guidance commands.

@@ -49,8 +49,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.frames import euler_rates_to_body
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import aero_accelerations, scas_compiled

@@ -63,8 +63,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import aero_accelerations
 from noeflight.vehicle.params import HelicopterParams

@@ -16,8 +16,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.control.command import PathCommand
 from noeflight.control.envelope import EnvelopeCase, envelope_core
 from noeflight.control.params import AutopilotParams

@@ -25,7 +25,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from noeflight._jit import njit
 
 _TWO_PI = 2.0 * math.pi
 

@@ -53,8 +53,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.guidance.params import GuidanceParams
 
 _TWO_PI = 2.0 * math.pi

@@ -53,8 +53,8 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.control.command import PathCommand
 from noeflight.frames import wrap_pi
 from noeflight.guidance.params import GuidanceParams

@@ -58,8 +58,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.sensing.params import DatabaseParams
 
 PriorHeight = Callable[[np.ndarray, np.ndarray], np.ndarray]

@@ -54,8 +54,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.sensing.params import SensorParams
 
 

@@ -21,8 +21,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.frames import quat_to_euler
 from noeflight.vehicle.state import I_P, I_Q, I_V
 from noeflight.world.terrain import terrain_eval

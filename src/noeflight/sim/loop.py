@@ -35,9 +35,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-import noeflight
+from noeflight._jit import njit
+from noeflight._version import __version__
 from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
@@ -614,7 +614,7 @@ class _FlightLoop:
             min_clearance_m=min_clear,
             flight_time_s=flight_time,
             wall_time_s=wall,
-            version=noeflight.__version__,
+            version=__version__,
         )
         summary["timing_s"] = {k: round(v, 6) for k, v in self.timing.items()}
         summary["near_misses"] = int(self.near_misses)

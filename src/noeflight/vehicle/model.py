@@ -41,8 +41,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.frames import quat_derivative, quat_to_dcm
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.params import (

@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.world.prims import prim_bbox, prim_project, prim_support
 from noeflight.world.terrain import terrain_eval
 

@@ -54,8 +54,10 @@ from typing import NamedTuple
 
 import numpy as np
 from llvmlite import ir
-from numba import carray, njit, types
+from numba import carray, types
 from numba.extending import intrinsic
+
+from noeflight._jit import njit
 
 # Packet width: 16 rays (rtcIntersect16). On a CPU without AVX-512 Embree runs a 16-wide
 # packet as two 8-wide halves inside the library; the layout below is written for any K.

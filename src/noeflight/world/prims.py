@@ -25,7 +25,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from noeflight._jit import njit
 
 CYL = 0
 CONE = 1

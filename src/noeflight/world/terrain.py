@@ -19,7 +19,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from noeflight._jit import njit
 
 # Numeric kind codes for compiled code
 KIND_FLAT = 0

@@ -20,8 +20,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from embreex import rtcore_scene as _rtcs
 from embreex.mesh_construction import TriangleMesh
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.sensing.params import RAY_CASTERS
 from noeflight.world import clearance as C
 from noeflight.world.embree_packets import PacketCasterUnavailable, PacketScene
