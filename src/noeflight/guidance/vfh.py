@@ -32,7 +32,7 @@ same inertial database the paper's guidance reads (Sec. III.C). Each guidance cy
 The target is the paper's reference point (the same ``reference_point`` as law "paper"), so
 both laws follow the route the same way; the altitude profile (Fig. 4), the safe speed
 (Sec. II.B) and the ``PathCommand``/``GuidanceOutput`` are the paper guidance's own
-(``noeflight.guidance.guidance``), so the closed loop swaps the laws without knowing.
+(``noeflight.guidance.base``), so the closed loop swaps the laws without knowing.
 Named simplification: when every direction is blocked (no valley) VFH+ has no answer; here the
 helicopter then flies straight to the reference point and the altitude profile climbs over
 (mode "contour"), as the paper's guidance ends up doing (Fig. 3's last branch), so that the
@@ -50,7 +50,7 @@ from scipy.ndimage import minimum_filter
 from noeflight.control.command import PathCommand
 from noeflight.control.params import AutopilotParams
 from noeflight.frames import wrap_pi
-from noeflight.guidance.guidance import GuidanceOutput, _GuidanceBase
+from noeflight.guidance.base import GuidanceOutput, _GuidanceBase
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.path_selection import Selection, corridor_free_length
 from noeflight.guidance.range_map import compute_range_map
