@@ -44,6 +44,7 @@ from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
 from noeflight.guidance.reference_point import PreparedRoute
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
+from noeflight.scenario.duration import default_max_time_s
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
 from noeflight.scenario.variation import VariationDraws, realize
@@ -78,10 +79,6 @@ NEAR_MISS_M = 1.5
 # NEAR_MISS_M; so no contact and no near miss falls between two checks, at any log rate. The
 # judge also checks at every slow-loop tick (rates "judge"), so min_clearance_m samples the
 # same ticks whatever sim.log_rate_hz (the log's own rows only fill its clearance_m column).
-# Default max_time_s when the scenario leaves it open: the route at the nominal speed,
-# times this factor, plus a fixed allowance for hover-turns and climbs.
-TIMEOUT_FACTOR = 2.5
-TIMEOUT_ALLOWANCE_S = 60.0
 # Progress callback cadence (simulated seconds).
 PROGRESS_EVERY_S = 1.0
 
@@ -142,15 +139,6 @@ class FlightSetup:
     x0: np.ndarray
     max_time_s: float
     variation: VariationDraws | None = None  # what the scenario's [variation] drew
-
-
-def default_max_time_s(scenario: Scenario) -> float:
-    if scenario.flight.max_time_s is not None:
-        return float(scenario.flight.max_time_s)
-    route = np.asarray(scenario.route.waypoints, dtype=float)
-    start = np.asarray(scenario.flight.start, dtype=float)
-    length = float(np.linalg.norm(route[0] - start)) + scenario.route.length_m()
-    return TIMEOUT_FACTOR * length / scenario.flight.speed_mps + TIMEOUT_ALLOWANCE_S
 
 
 def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> FlightSetup:

@@ -272,8 +272,8 @@ def duration_problems(scenario, src: str) -> list[str]:
     """The flight's length and its log, from the scenario alone: without ``flight.max_time_s``
     the runner allows 2.5 x the route at the nominal speed + 60 s, which a slow speed on a
     long route makes days of simulated time (a hang); the log holds one row per log tick."""
+    from noeflight.scenario.duration import default_max_time_s
     from noeflight.scenario.schema import MAX_TIME_S
-    from noeflight.sim.loop import default_max_time_s
 
     problems: list[str] = []
     t_max = default_max_time_s(scenario)
