@@ -25,7 +25,7 @@ from pathlib import Path
 
 from noeflight.campaign.rows import RowStore
 from noeflight.campaign.runner import FlightTask, run_campaign
-from noeflight.campaign.standin import StandInFlight, busy_work, standin_base_seed, standin_summary
+from noeflight.testing import StandInFlight, busy_work, standin_base_seed, standin_summary
 
 FLIGHT_S = 2.0  # stand-in flight duration (a fig6 flight: ~400 s simulated at >= 50x = ~8 s)
 FLIGHTS = 12  # per throughput run

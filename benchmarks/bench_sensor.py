@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
@@ -26,7 +28,10 @@ from noeflight.frames import euler_to_quat, quat_to_dcm
 from noeflight.sensing.database import InertialDatabase
 from noeflight.sensing.params import SensorParams
 from noeflight.sensing.rangefinder import RangeSensor
-from noeflight.sensing.testing import (
+
+# the hand-built triangle scenes of the sensing tests (tests/triangle_scenes.py)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from triangle_scenes import (  # noqa: E402
     TriangleScene,
     box_triangles,
     cone_triangles,

@@ -22,14 +22,14 @@ import pytest
 from noeflight.campaign.rows import ROWS_DIR, combine, flatten, flight_id
 from noeflight.campaign.runner import plan, run_campaign, scenario_base_seed
 from noeflight.campaign.spec import load_spec
-from noeflight.campaign.standin import (
+from noeflight.campaign.stats import case_stats, wilson_interval
+from noeflight.scenario.errors import ScenarioError
+from noeflight.testing import (
     STANDIN_BASE_SEED,
     StandInFlight,
     standin_base_seed,
     standin_summary,
 )
-from noeflight.campaign.stats import case_stats, wilson_interval
-from noeflight.scenario.errors import ScenarioError
 
 SPEC = """\
 base = "fig6"
@@ -262,7 +262,7 @@ def test_local_pool_and_dask_give_the_same_rows(tmp_path):
 KILL_SCRIPT = """
 import sys
 from noeflight.campaign.runner import run_campaign
-from noeflight.campaign.standin import StandInFlight, standin_base_seed
+from noeflight.testing import StandInFlight, standin_base_seed
 run_campaign(sys.argv[1], sys.argv[2], workers=2, progress="lines",
              flight_fn=StandInFlight(sleep_s=0.25), resolver=standin_base_seed)
 """

@@ -12,8 +12,8 @@ from noeflight.campaign import report
 from noeflight.campaign.rows import CORRUPT_SUFFIX, RESULTS_FILE, ROWS_DIR
 from noeflight.campaign.runner import run_campaign
 from noeflight.campaign.spec import MAX_FLIGHTS, load_spec
-from noeflight.campaign.standin import StandInFlight, standin_base_seed
 from noeflight.scenario.errors import ScenarioError
+from noeflight.testing import StandInFlight, standin_base_seed
 
 SPEC = """\
 base = "fig6"

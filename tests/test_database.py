@@ -310,7 +310,7 @@ class KnownWorld:
     EDGE = 1e-3  # float32 rounding of a point on a cell edge (coordinates < 1000 m: 6e-5 m)
 
     def __init__(self):
-        from noeflight.sensing.testing import (
+        from triangle_scenes import (
             TriangleScene,
             box_triangles,
             cone_triangles,

@@ -1,6 +1,6 @@
 """The range sensor (Sec. III.B): pixel geometry, a pole at a known bearing, flat ground, noise.
 
-The scenes are a few triangles in embreex (``noeflight.sensing.testing``); the expected
+The scenes are a few triangles in embreex (``tests/triangle_scenes.py``); the expected
 images are worked out analytically (plane and ray intersections), independent of the code.
 """
 
@@ -14,7 +14,7 @@ import pytest
 from noeflight.frames import euler_to_quat, quat_to_dcm
 from noeflight.sensing.params import SensorParams
 from noeflight.sensing.rangefinder import RangeSensor, pixel_rays_S
-from noeflight.sensing.testing import TriangleScene, box_triangles
+from triangle_scenes import TriangleScene, box_triangles
 
 GROUND_HALF = 2000.0
 

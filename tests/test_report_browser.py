@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from noeflight.viz.report import plotly_js, write_outputs
-from noeflight.viz.synthetic import synthetic_result
 from noeflight.viz.view3d import DIV_ID
+from synthetic_flight import synthetic_result
 
 CHROMIUM = Path("/usr/bin/chromium")
 WINDOW = (1200, 1000)  # px; the 3D view sits in the first screen of the page

@@ -17,8 +17,8 @@ from noeflight.viz import movie as movie_mod
 from noeflight.viz.params import VizParams
 from noeflight.viz.report import build_report_html
 from noeflight.viz.scene import Tree, scene_from_result
-from noeflight.viz.synthetic import synthetic_result
 from noeflight.viz.topview import draw_topview, objects_outline_ne
+from synthetic_flight import synthetic_result
 
 runner = CliRunner()
 

@@ -10,7 +10,7 @@ import pytest
 from noeflight.viz.movie import write_movie
 from noeflight.viz.params import VizParams
 from noeflight.viz.scene import scene_from_result
-from noeflight.viz.synthetic import synthetic_result
+from synthetic_flight import synthetic_result
 
 pytestmark = pytest.mark.skipif(
     shutil.which("ffmpeg") is None or shutil.which("ffprobe") is None,

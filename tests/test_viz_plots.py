@@ -17,8 +17,8 @@ from noeflight.viz.plots import (
     tilt_from_vertical_deg,
 )
 from noeflight.viz.scene import scene_from_result
-from noeflight.viz.synthetic import synthetic_result
 from noeflight.viz.track import cumulative_distance, interp_at, mode_segments
+from synthetic_flight import synthetic_result
 
 
 @pytest.fixture(scope="module")

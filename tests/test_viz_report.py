@@ -10,7 +10,6 @@ import pytest
 from noeflight.viz.params import VizParams
 from noeflight.viz.report import plotly_js, report_from_dir, write_outputs
 from noeflight.viz.scene import Tree, scene_from_result
-from noeflight.viz.synthetic import synthetic_result
 from noeflight.viz.view3d import (
     GLYPH_HUB_ABOVE_CG_M,
     GLYPH_NOSE_M,
@@ -19,6 +18,7 @@ from noeflight.viz.view3d import (
     glyph_points,
     tree_proxy,
 )
+from synthetic_flight import synthetic_result
 
 EXPECTED = {
     "topview.png",

@@ -12,9 +12,9 @@ from matplotlib.colors import to_rgb
 
 from noeflight.viz.params import VizParams
 from noeflight.viz.scene import scene_from_result
-from noeflight.viz.synthetic import synthetic_result
 from noeflight.viz.topview import draw_topview, nice_scale_length
 from noeflight.viz.track import map_bounds
+from synthetic_flight import synthetic_result
 
 COLOUR_TOL = 0.03  # per channel, on [0, 1]: PNG rounding only
 

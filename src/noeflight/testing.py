@@ -4,8 +4,13 @@
 function of the task's seed and overrides, with the keys of a real ``summary.json``. It can
 burn a fixed amount of CPU work (``work_iters``: a CPU-bound flight of known cost, for the
 scaling benchmark), sleep (``sleep_s``: a slow flight for the kill test), and raise for
-chosen seeds (``fail_seeds``). It is importable by every worker (spawned processes, Dask
-workers), which a function defined in a test module would not reliably be.
+chosen seeds (``fail_seeds``).
+
+The one test fixture in the package (the others are under ``tests/``), because campaign
+worker processes must import it: the runner hands the flight function to spawned processes
+and Dask workers, which unpickle it by its module's name in a fresh interpreter. The package
+is importable in any of them; ``tests/`` is no package and is on the path only by pytest's
+doing, which a spawned child may inherit but a Dask worker started on its own does not.
 """
 
 from __future__ import annotations
