@@ -1,4 +1,8 @@
-"""Slow-time-scale controller, Eqs. (1)-(4), and the path feeder, against hand numbers."""
+"""Slow-time-scale controller, Eqs. (1)-(4), and the path feeder, against hand numbers.
+
+The slow loop is driven as the closed loop flies it: ``Autopilot.slow_update`` (the slow
+loop, the envelope and the force inverse), its outputs read from the autopilot's attributes.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,21 @@ import math
 import numpy as np
 import pytest
 
+from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.control.envelope import EnvelopeCase
 from noeflight.control.params import AutopilotParams
-from noeflight.control.slow_loop import slow_loop
+from noeflight.vehicle.state import make_state
 
 G = 9.80665
+
+
+def slow_step(cmd: PathCommand, p_W, v_W, params: AutopilotParams) -> Autopilot:
+    """One slow-loop step of the flown autopilot (the generic vehicle, g = G) at p_W, v_W."""
+    ap = Autopilot(params)
+    assert ap.vehicle.g_mps2 == G
+    ap.slow_update(make_state(p_W=p_W, v_W=v_W), cmd)
+    return ap
 
 
 def test_eqs_1_to_4_inside_envelope():
@@ -28,16 +41,16 @@ def test_eqs_1_to_4_inside_envelope():
     gains = dict(tau_v_s=2.5, k_r=0.64, k_v=1.44)
     p = AutopilotParams(a_max_mps2=20.0, **gains)
     cmd = PathCommand(end_ne=(40.0, 60.0), speed_mps=5.0, gamma_rad=math.atan(0.2), r_zd_m=-32.0)
-    out = slow_loop(cmd, np.array([10.0, 20.0, -30.0]), np.array([3.0, 0.0, 0.5]), p)
+    out = slow_step(cmd, np.array([10.0, 20.0, -30.0]), np.array([3.0, 0.0, 0.5]), p)
     np.testing.assert_allclose(out.v_Hd_W, [3.0, 4.0], rtol=1e-12)
     assert out.v_zd_mps == pytest.approx(-1.0)
     np.testing.assert_allclose(out.a_d_W, [0.0, 1.6, -13.24665], rtol=1e-12, atol=1e-12)
     # Inside with A_max = 20: ||a_c|| = 13.34, phi_c = atan(1.6 / 13.25) = 6.9 deg <= 30.
-    assert out.case == EnvelopeCase.INSIDE
+    assert out.envelope_case == EnvelopeCase.INSIDE
     np.testing.assert_allclose(out.a_c_W, out.a_d_W, rtol=0, atol=0)
     # With the default A_max = 12.5 the vertical takes it all (Step 1) and nothing is left
     # for the horizontal: a_c = (0, 0, -12.5).
-    out = slow_loop(
+    out = slow_step(
         cmd, np.array([10.0, 20.0, -30.0]), np.array([3.0, 0.0, 0.5]), AutopilotParams(**gains)
     )
     np.testing.assert_allclose(out.a_c_W, [0.0, 0.0, -12.5], atol=1e-12)
@@ -47,7 +60,7 @@ def test_hover_at_the_path_end_holds_still():
     # Delta r_H = 0: v_Hd = 0 (degenerate Eq. 1); at rest on the commanded altitude
     # a_d = (0, 0, -g) exactly.
     cmd = PathCommand(end_ne=(5.0, 5.0), speed_mps=7.0, gamma_rad=0.0, r_zd_m=-10.0)
-    out = slow_loop(cmd, np.array([5.0, 5.0, -10.0]), np.zeros(3), AutopilotParams())
+    out = slow_step(cmd, np.array([5.0, 5.0, -10.0]), np.zeros(3), AutopilotParams())
     np.testing.assert_array_equal(out.v_Hd_W, [0.0, 0.0])
     np.testing.assert_allclose(out.a_c_W, [0.0, 0.0, -G], atol=1e-15)
 
@@ -55,7 +68,7 @@ def test_hover_at_the_path_end_holds_still():
 def test_gamma_out_of_range_refused():
     cmd = PathCommand(end_ne=(5.0, 5.0), speed_mps=7.0, gamma_rad=math.pi / 2, r_zd_m=-10.0)
     with pytest.raises(ValueError):
-        slow_loop(cmd, np.zeros(3), np.zeros(3), AutopilotParams())
+        slow_step(cmd, np.zeros(3), np.zeros(3), AutopilotParams())
 
 
 def test_path_feeder_carrot_slope_and_stop():
@@ -113,14 +126,14 @@ def test_the_descent_eq_4_asks_for_is_one_the_envelope_can_stop():
     p = AutopilotParams()
     g = 9.80665
     cmd = PathCommand(end_ne=(100.0, 0.0), speed_mps=5.0, gamma_rad=0.0, r_zd_m=-5.0)
-    out = slow_loop(cmd, np.array([0.0, 0.0, -12.0]), np.array([5.0, 0.0, 4.0]), p, g)
+    out = slow_step(cmd, np.array([0.0, 0.0, -12.0]), np.array([5.0, 0.0, 4.0]), p)
     assert out.a_d_W[2] == pytest.approx(2.0 * (3.0 - 4.0) - g)
     # 1 m above and level: sqrt(2.69) = 1.64 m/s; Eq. (4) asks 0.5 m/s (k_r / k_v * 1): as
     # written, bit for bit
-    out = slow_loop(cmd, np.array([0.0, 0.0, -6.0]), np.array([5.0, 0.0, 0.0]), p, g)
+    out = slow_step(cmd, np.array([0.0, 0.0, -6.0]), np.array([5.0, 0.0, 0.0]), p)
     assert out.a_d_W[2] == 1.0 * (-5.0 + 6.0) + 2.0 * (0.0 - 0.0) - g
     # below the command (climbing back up): Eq. (4) as written
-    out = slow_loop(cmd, np.array([0.0, 0.0, -2.0]), np.array([5.0, 0.0, 1.0]), p, g)
+    out = slow_step(cmd, np.array([0.0, 0.0, -2.0]), np.array([5.0, 0.0, 1.0]), p)
     assert out.a_d_W[2] == 1.0 * (-5.0 + 2.0) + 2.0 * (0.0 - 1.0) - g
 
 

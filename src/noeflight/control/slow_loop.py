@@ -3,7 +3,8 @@
 Inputs: the guidance's ``PathCommand`` (Delta r_H, V_d, gamma_d, r_zd) and the positional
 state ``p_W``, ``v_W`` (north-east-down). Output: the desired acceleration ``a_d`` and the
 commanded acceleration ``a_c`` (Eq. 5) after the envelope, both specific forces in W with
-gravity removed (hover is ``a_z = -g``).
+gravity removed (hover is ``a_z = -g``). ``slow_loop_core`` is run by
+``control.autopilot.Autopilot.slow_update``, the one slow-loop path (flown and tested).
 
 Degenerate input: when the path end coincides with the helicopter (``||Delta r_H|| = 0``)
 the direction of Eq. (1) is undefined; ``v_Hd := 0`` (hold still), which the envelope
@@ -13,30 +14,13 @@ handles as its hover case.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
-import numpy as np
 
 from noeflight._jit import njit
-from noeflight.control.command import PathCommand
-from noeflight.control.envelope import EnvelopeCase, envelope_core
-from noeflight.control.params import AutopilotParams
-from noeflight.units import G0
+from noeflight.control.envelope import envelope_core
 
 # ||Delta r_H|| (m) below which Eq. (1) has no direction: a millimetre is far below any
 # position resolution that matters to the path.
 DELTA_R_ZERO_M = 1e-3
-
-
-@dataclass(frozen=True)
-class SlowLoopOutput:
-    v_Hd_W: np.ndarray  # desired horizontal velocity [n, e], m/s (Eq. 1)
-    v_zd_mps: float  # desired vertical velocity, down (Eq. 2)
-    a_d_W: np.ndarray  # desired acceleration [a_Hd, a_zd] (Eqs. 3-4), m/s^2
-    a_c_W: np.ndarray  # commanded acceleration after the envelope (Eq. 5), m/s^2
-    k: float  # speed scale of Eq. (9)
-    case: EnvelopeCase
-    v_H_max_mps: float  # Eq. (13)
 
 
 @njit(cache=True)
@@ -109,43 +93,4 @@ def slow_loop_core(
         k,
         case,
         v_H_max,
-    )
-
-
-def slow_loop(
-    cmd: PathCommand, p_W: np.ndarray, v_W: np.ndarray, params: AutopilotParams, g: float = G0
-) -> SlowLoopOutput:
-    """One slow-loop step: Eqs. (1)-(4), then Steps 1-4 of the envelope."""
-    if not (-0.5 * math.pi < cmd.gamma_rad < 0.5 * math.pi):
-        raise ValueError("gamma_d must be in (-90 deg, 90 deg) (Eq. 2)")
-    out = slow_loop_core(
-        float(cmd.end_ne[0]),
-        float(cmd.end_ne[1]),
-        float(cmd.speed_mps),
-        float(cmd.gamma_rad),
-        float(cmd.r_zd_m),
-        float(p_W[0]),
-        float(p_W[1]),
-        float(p_W[2]),
-        float(v_W[0]),
-        float(v_W[1]),
-        float(v_W[2]),
-        params.tau_v_s,
-        params.k_r,
-        params.k_v,
-        g,
-        params.a_min_mps2,
-        params.a_max_mps2,
-        math.radians(params.phi_max_deg),
-        params.descent_rate_max_mps,
-        params.descent_stop_fraction,
-    )
-    return SlowLoopOutput(
-        v_Hd_W=np.array(out[0:2]),
-        v_zd_mps=float(out[2]),
-        a_d_W=np.array(out[3:6]),
-        a_c_W=np.array(out[6:9]),
-        k=float(out[9]),
-        case=EnvelopeCase(out[10]),
-        v_H_max_mps=float(out[11]),
     )
