@@ -1,10 +1,12 @@
 """The closed loop (Fig. 1 and Fig. 2 end to end): one function flies one scenario.
 
-Order within a base tick, written once in ``_FlightLoop.run``:
-sense (range image, Sec. III.B) -> map (inertial database: recentre, fuse, Sec. III.C) ->
-guide (reference point, 2D range map, Fig. 3 path selection, Fig. 4 altitude profile) ->
-slow loop (Eqs. 1-16, force inverse) -> fast loop (attitude law, kinematic inverse) ->
-integrate (6-DOF helicopter, RK4) -> judge (collision against the true world, goal, envelope).
+Order within a base tick, written once in ``_FlightLoop.cycles``, one named step each:
+sense (range image, Sec. III.B) -> fuse (inertial database: recentre, fuse, carve, Sec. III.C)
+-> guide (reference point, 2D range map, Fig. 3 path selection, Fig. 4 altitude profile; the
+safety layer) -> slow loop (Eqs. 1-16, force inverse) -> fast loop (attitude law, kinematic
+inverse) -> integrate (6-DOF helicopter, RK4) -> judge the state reached (envelope, goal,
+clearance to the true world: the one collision path). The start state is judged before the
+first tick. Each stage's wall time is taken by one context manager (``_StageClock``).
 
 What the summary says of the flight is gathered at every base tick (``sim.flight_stats``),
 never from the log's rows; "reached" means the route has been flown to its end: within
@@ -55,12 +57,12 @@ from noeflight.sim.gates import GateJudge
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.outcome import Outcome
 from noeflight.sim.rates import RateSchedule
-from noeflight.sim.recorder import STATE_COLUMNS, Recorder
+from noeflight.sim.recorder import AUTOPILOT_COLUMNS, NUMERIC_COLUMNS, STATE_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
-from noeflight.vehicle.plant import Plant, start_plant
+from noeflight.vehicle.plant import Plant, PlantStart, start_plant
 from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
@@ -73,7 +75,7 @@ DIVERGED_ATTITUDE_DEG = 80.0
 DIVERGED_SPEED_MPS = 120.0
 # Near misses (summary "near_misses"): episodes with clearance under this (m).
 NEAR_MISS_M = 1.5
-# Collision and clearance are judged by conservative advancement (``_FlightLoop.run``): after
+# Collision and clearance are judged by conservative advancement (``_FlightLoop._judge``): after
 # a clearance c the next check comes before the body could have closed c - NEAR_MISS_M at the
 # fastest any of its points moves (|v| + |omega| r_body), and at every base tick below
 # NEAR_MISS_M; so no contact and no near miss falls between two checks, at any log rate. The
@@ -83,6 +85,8 @@ NEAR_MISS_M = 1.5
 PROGRESS_EVERY_S = 1.0
 
 ProgressFn = Callable[[float, float, int], None]
+# The stages of summary["timing_s"] (wall seconds; setup: world, trim, components).
+STAGES = ("setup", "sensing", "database", "guidance", "autopilot", "plant", "judge", "logging")
 
 # The log row of _FlightLoop._log, in this order (recorder.NUMERIC_COLUMNS documents them);
 # the remaining columns are filled at the end, vectorised over the flight.
@@ -124,13 +128,14 @@ class GuidanceTick(NamedTuple):
 
 @dataclass
 class FlightSetup:
-    """Everything one flight is built from (exposed for tests and benchmarks)."""
+    """Everything one flight is built from (exposed for tests and benchmarks). ``sensor``
+    None: a flight that senses nothing (the open-air flights, ``sim.openair``)."""
 
     scenario: Scenario
     world: object
     body: object
     helicopter: Plant
-    sensor: RangeSensor
+    sensor: RangeSensor | None
     database: InertialDatabase
     guidance: object
     safety: SafetyLayer | None
@@ -139,14 +144,23 @@ class FlightSetup:
     x0: np.ndarray
     max_time_s: float
     variation: VariationDraws | None = None  # what the scenario's [variation] drew
+    # False: the flight lasts max_time_s, never ended at the route's end (the open-air
+    # flights: their closing hover is flown)
+    end_at_goal: bool = True
+    # the autopilot's inner commands in the log too (recorder.AUTOPILOT_COLUMNS)
+    log_autopilot: bool = False
 
 
-def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> FlightSetup:
+def prepare(
+    scenario: Scenario, *, sensor_threads: int = 2, world=None, start: PlantStart | None = None
+) -> FlightSetup:
     """Build the world, the helicopter in trim at the start, the sensor, the database, the
     guidance and the autopilot for one flight. A scenario with a ``[variation]`` table is
     first drawn from its seed (``scenario.variation.realize``): the setup holds that scene.
     ``world``: that scene's world already built (``build_world(realize(scenario)[0])``: it
-    holds no flight's state, so flights of one scenario and seed may share it)."""
+    holds no flight's state, so flights of one scenario and seed may share it). ``start``:
+    the plant already in the state to fly from (``vehicle.plant.PlantStart``), instead of
+    the scenario's start; the autopilot then holds that state's own heading."""
     scenario, variation = realize(scenario)
     world = build_world(scenario) if world is None else world
     vparams = VEHICLE_MODELS[scenario.vehicle.model]()
@@ -170,18 +184,21 @@ def prepare(scenario: Scenario, *, sensor_threads: int = 2, world=None) -> Fligh
     # initial heading.
     n0, e0 = (float(v) for v in scenario.flight.start)
     heading = scenario.initial_heading_rad()
-    ground = float(world.ground_height(np.array([n0]), np.array([e0]))[0])
-    h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
-    # The plant of vehicle.model in steady flight there at flight.start_speed_kt (default:
-    # the nominal speed; vehicle/plant.py); the autopilot inverts its model (the generic data
-    # sheet, or the one identified from JSBSim).
-    start = start_plant(
-        scenario.vehicle,
-        scenario.flight.start_speed_mps,
-        heading,
-        (n0, e0, -h0),
-        world.ground_height,
-    )
+    if start is None:
+        ground = float(world.ground_height(np.array([n0]), np.array([e0]))[0])
+        h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
+        # The plant of vehicle.model in steady flight there at flight.start_speed_kt
+        # (default: the nominal speed; vehicle/plant.py); the autopilot inverts its model
+        # (the generic data sheet, or the one identified from JSBSim).
+        start = start_plant(
+            scenario.vehicle,
+            scenario.flight.start_speed_mps,
+            heading,
+            (n0, e0, -h0),
+            world.ground_height,
+        )
+    else:
+        heading = None  # the hover heading of the given state
     sensor_rng = np.random.default_rng(
         np.random.SeedSequence(scenario.seed, spawn_key=(SENSOR_STREAM_KEY,))
     )
@@ -254,12 +271,30 @@ def fly(
         sensor_pipeline = scenario.sim.sensor_pipeline
     wall0 = time.perf_counter()
     setup = prepare(scenario, sensor_threads=sensor_threads)
-    loop = _FlightLoop(setup, snapshots, progress, wall0, sensor_pipeline)
-    loop.timing["setup"] = time.perf_counter() - wall0  # world, trim, components
-    result = loop.run()
+    result = fly_setup(setup, snapshots=snapshots, progress=progress,
+                       sensor_pipeline=sensor_pipeline, wall0=wall0)  # fmt: skip
     if setup.variation is not None:
         result.summary["variation"] = setup.variation.as_dict()
     return result
+
+
+def fly_setup(
+    setup: FlightSetup,
+    *,
+    snapshots: Sequence[float] = (),
+    progress: ProgressFn | None = None,
+    sensor_pipeline: bool | None = None,
+    wall0: float | None = None,
+) -> FlightResult:
+    """The closed loop of ``fly`` on a prepared setup (``prepare``, whose parts the caller
+    may have replaced), to its end. ``wall0``: when the setup began (``perf_counter``), for
+    summary timing_s["setup"]; None: now."""
+    if sensor_pipeline is None:
+        sensor_pipeline = setup.scenario.sim.sensor_pipeline
+    now = time.perf_counter()
+    loop = _FlightLoop(setup, snapshots, progress, now if wall0 is None else wall0, sensor_pipeline)
+    loop.timing["setup"] = now - loop.wall0  # world, trim, components
+    return loop.run()
 
 
 def flight_cycles(
@@ -273,6 +308,29 @@ def flight_cycles(
     return _FlightLoop(setup, (), None, time.perf_counter(), sensor_pipeline).cycles()
 
 
+class _StageClock:
+    """The loop's one timing mechanism: ``with clock("plant"): ...`` adds the block's wall time
+    to that stage's total (``summary["timing_s"]``, ``benchmarks/bench_loop.py``). Not
+    re-entrant: stages do not nest."""
+
+    __slots__ = ("totals", "_stage", "_t0")
+
+    def __init__(self, stages: Sequence[str]) -> None:
+        self.totals = dict.fromkeys(stages, 0.0)
+        self._stage = ""
+        self._t0 = 0.0
+
+    def __call__(self, stage: str) -> _StageClock:
+        self._stage = stage
+        return self
+
+    def __enter__(self) -> None:
+        self._t0 = time.perf_counter()
+
+    def __exit__(self, *exc) -> None:
+        self.totals[self._stage] += time.perf_counter() - self._t0
+
+
 class _FlightLoop:
     def __init__(
         self, s: FlightSetup, snapshots, progress, wall0: float, sensor_pipeline: bool = False
@@ -282,11 +340,8 @@ class _FlightLoop:
         self.snap_times = sorted(float(t) for t in snapshots)
         self.progress = progress
         self.wall0 = wall0
-        # timing of each stage (wall seconds), for the benchmark's breakdown
-        self.timing = dict.fromkeys(
-            ("setup", "sensing", "database", "guidance", "autopilot", "plant", "judge", "logging"),
-            0.0,
-        )
+        self.clock = _StageClock(STAGES)
+        self.timing = self.clock.totals  # wall seconds per stage (setup: set by fly)
 
     def run(self) -> FlightResult:
         """Fly to the end: every guidance cycle of ``cycles()`` in turn."""
@@ -300,220 +355,276 @@ class _FlightLoop:
     def cycles(self) -> Generator[GuidanceTick, None, FlightResult]:
         """The closed loop, paused at each guidance cycle (the loop's order, written once).
 
-        Yields a ``GuidanceTick`` after sensing, mapping and marking the body's footprint and
+        Yields a ``GuidanceTick`` after sensing, fusing and marking the body's footprint and
         just before ``guidance.update``: whoever drives the loop one cycle at a time (the gym
         environment: ``noeflight.gym``) reads the state and the database there and sets its
         law's command; ``run`` just goes on. Returns the ``FlightResult`` at the end.
         """
         s = self.s
-        sc = s.scenario
         sched = s.schedule
         dt = sched.dt
-        world, body, heli, db = s.world, s.body, s.helicopter, s.database
-        ap, guidance, sensor, safety = s.autopilot, s.guidance, s.sensor, s.safety
-        goal = np.asarray(sc.route.waypoints[-1], dtype=float)
-        goal_r2 = sc.route.goal_radius_m**2
-        route_ne = np.asarray(sc.route.waypoints, dtype=float)
-        # the flight's own figures, every base tick (sim.flight_stats), and the progress
-        # along the route that "reached" needs: its end within goal_radius_m
-        route = PreparedRoute.of(sc.route.waypoints)
-        route_w, s_cum = route.waypoints_ne, route.s_cum_m
-        self.route_length_m = float(s_cum[-1])
-        progress_goal = self.route_length_m - sc.route.goal_radius_m
-        window = float(sc.guidance_params().progress_window_m)
-        tr = world.terrain.repr()
-        skid = float(body.skid_below_cg_m)
-        stats = new_accumulator()
-        no_accel = np.zeros(3)
-        x = heli.x
-        gather_tick(stats, x, no_accel, tr.kind, tr.fp, tr.waves, tr.grid,
-                    skid, route_w, s_cum, window)  # fmt: skip
-        mode_ticks: dict[str, int] = {}
-        n_ticks = int(math.ceil(s.max_time_s * sched.base_hz))
-        log_period = sched.periods["log"]
-        judge_period = sched.periods["judge"]
+        heli, ap, sensor = s.helicopter, s.autopilot, s.sensor
+        clock = self.clock
+        self._begin()
         sensor_period = sched.periods["sensor"]
         guidance_period = sched.periods["guidance"]
-        rec = Recorder(n_ticks // log_period + 2)
-        self._idx_state = rec.index(_STATE_COLUMNS)
-        self._idx_all = rec.index(_STATE_COLUMNS + _GUIDANCE_COLUMNS)
-        events: list[Event] = []
-        snapshots: list[Snapshot] = []
-        snap_i = 0
-        T = self.timing
-        perf = time.perf_counter
-        div_att = math.radians(DIVERGED_ATTITUDE_DEG)
+        log_period = sched.periods["log"]
+        progress = self.progress
         progress_every = max(1, int(round(PROGRESS_EVERY_S * sched.base_hz)))
-        decisions = 0
-        cmd: PathCommand | None = None
+        x = heli.x
         gout = None
-        frame = None
-        min_clear = math.inf
-        clear = math.inf
-        # the judge (conservative advancement, see NEAR_MISS_M): next tick to check
-        next_check = 0
-        r_body = _body_extent(body)
-        tail = tail_parts(body, body.half_width_m)
-        near_misses = 0
-        in_near = False
-        near_t0 = 0.0
-        near_min = math.inf
-        gates = GateJudge(sc.gate, world.ground_height)
-        self.gates = gates
-        self.safety_state = None
-        outcome = Outcome.TIMEOUT
-        message = Outcome.TIMEOUT.message
+        cmd: PathCommand | None = None
         k = 0
-        pipeline = self.sensor_pipeline
-        pending = None
-        while k <= n_ticks:
+        end = self._judge_start(x)
+        while end is None:
             t = k * dt
-            p_W = x[SL_P]
-            R_WB = None  # the attitude matrix, only on the ticks that use it
-            # -- sense and map (Sec. III.B, III.C)
-            if k % sensor_period == 0:
-                R_WB = quat_to_dcm(x[SL_Q])
-                t0 = perf()
-                for sh in db.recenter((p_W[0], p_W[1])):
-                    events.append(Event(t, "database_shift", _shift_detail(sh)))
-                t1 = perf()
-                if pipeline and k > 0:
-                    # SENSOR PIPELINE (a named latency of one sensor period): fuse the
-                    # frame cast from the pose of the previous sensor tick, then start this
-                    # tick's frame on a helper thread; it is cast while the guidance, the
-                    # autopilot and the plant run, and joined (always) at the next sensor
-                    # tick. The guidance therefore sees the world as of one frame ago.
-                    frame = pending.finish() if pending is not None else None
-                    pending = sensor.scan_start(p_W, R_WB)
-                else:
-                    # (with the pipeline, the first frame too: the sensor was on before the
-                    # flight began, so the first guidance cycle has a frame)
-                    frame = sensor.scan(p_W, R_WB)
-                t2 = perf()
-                if frame is not None:
-                    db.fuse(frame.points_W)
-                    db.carve(frame.origin_W, frame.points_W)
-                t3 = perf()
-                T["database"] += (t1 - t0) + (t3 - t2)
-                T["sensing"] += t2 - t1
-                while (
-                    frame is not None
-                    and snap_i < len(self.snap_times)
-                    and self.snap_times[snap_i] <= t + 1e-9
-                ):
-                    snapshots.append(
-                        Snapshot(
-                            t=t,
-                            range_image=frame.ranges.copy(),
-                            db_heights=np.array(db.heights, copy=True),
-                            db_seen=np.array(db.seen, copy=True),
-                            db_origin_ne=tuple(float(v) for v in db.origin_ne),
-                            p_W=p_W.copy(),
-                        )
-                    )
-                    snap_i += 1
-            # -- guide (Sec. II.A, Fig. 2 first four blocks)
+            if sensor is not None and k % sensor_period == 0:
+                # -- sense: the range image (Sec. III.B)
+                with clock("sensing"):
+                    frame = self._sense(k, x)
+                # -- fuse: the inertial database recentred, the frame fused (Sec. III.C)
+                with clock("database"):
+                    self._fuse(t, x, frame)
+                self._snapshot(t, x, frame)
             if k % guidance_period == 0:
-                t0 = perf()
-                psi = float(quat_to_euler(x[SL_Q])[2])
-                # the body is here: nothing in its footprint rises above its lowest point
-                occupy_body(db, body, tail, p_W, psi)
-                T["guidance"] += perf() - t0
-                yield GuidanceTick(k, t, x, psi, near_misses)
-                t0 = perf()
-                gout = guidance.update(p_W.copy(), x[SL_V].copy(), psi, db)
-                if safety is not None:
-                    gout, self.safety_state = safety.apply(gout, p_W, x[SL_V], psi, db)
+                # -- guide: reference point, 2D range map, Fig. 3 path selection, Fig. 4
+                # altitude profile (Sec. II.A), then the safety layer
+                with clock("guidance"):
+                    psi = self._occupy(x)
+                yield GuidanceTick(k, t, x, psi, self.near_misses)
+                with clock("guidance"):
+                    gout = self._guide(t, x, psi)
                 cmd = gout.command
-                for kind, detail in gout.events:
-                    events.append(Event(t, kind, detail))
-                    if kind != "pilot_alert":
-                        decisions += 1
-                T["guidance"] += perf() - t0
-            # -- autopilot: slow loop, force inverse, fast loop (Sec. II.B)
-            t0 = perf()
-            stick = ap.update(k, x, cmd)
-            t1 = perf()
-            T["autopilot"] += t1 - t0
-            # -- judge the clearance (every slow-loop tick, and by conservative advancement:
-            # the same ticks at any log rate) and log one row per log tick (the slow-loop
-            # rate by default: then every log row is a judged one)
-            judged = k % judge_period == 0 or k >= next_check
-            logged = k % log_period == 0
-            if judged or logged:
-                if R_WB is None:
-                    R_WB = quat_to_dcm(x[SL_Q])
-                clear = float(world.clearance(p_W, R_WB, body))
-            if judged:
-                min_clear = min(min_clear, clear)
-                next_check = k + _ticks_until_check(clear, x, r_body, dt)
-                if clear < NEAR_MISS_M:
-                    if not in_near:
-                        # (an episode under way at t = 0 is the scene's start, not the flight's)
-                        near_misses += 1 if k > 0 else 0
-                        in_near = True
-                        near_min = clear
-                        near_t0 = t
-                    near_min = min(near_min, clear)
-                elif in_near:
-                    in_near = False
-                    if near_t0 > 0.0:
-                        events.append(Event(t, "near_miss", _near_detail(near_t0, t, near_min)))
-            if logged or (judged and clear <= 0.0):
-                self._log(rec, t, x, ap, gout, db, clear)
-            if judged or logged:
-                T["logging"] += perf() - t1
-            if judged and clear <= 0.0:
-                outcome, message = Outcome.COLLIDED, _collision_message(t, p_W)
-                break
-            if self.progress is not None and k % progress_every == 0:
-                self.progress(t, s.max_time_s, decisions)
-            # -- integrate (Sec. III.A)
-            t0 = perf()
-            x_prev0, x_prev1, x_prev2 = x[0], x[1], x[2]
-            x = heli.step(stick, dt)
-            if k < n_ticks:  # the tick flown, in the mode in force (summary mode_time_s)
-                mode = gout.mode
-                mode_ticks[mode] = mode_ticks.get(mode, 0) + 1
+            # -- slow loop (Eqs. 1-16, force inverse) and fast loop (attitude law, kinematic
+            # inverse), each at its own rate (Sec. II.B): the stick
+            with clock("autopilot"):
+                stick = ap.update(k, x, cmd)
+            if k % log_period == 0:
+                with clock("logging"):
+                    self._log(t, x, gout, self._clearance_at(k, x))
+            if progress is not None and k % progress_every == 0:
+                progress(t, s.max_time_s, self.decisions)
+            # -- integrate: the 6-DOF helicopter over one base tick (Sec. III.A)
+            with clock("plant"):
+                x = self._integrate(k, t, x, stick, gout)
             k += 1
-            if gates:  # the [[gate]] crossings of this tick (sim/gates.py)
-                gates.step(t, dt, x_prev0, x_prev1, -x_prev2, x[0], x[1], -x[2])
-            t1 = perf()
-            T["plant"] += t1 - t0
-            # -- judge: envelope, collision, goal
-            bad = _diverged(x, div_att) if _diverged_code(x, div_att, DIVERGED_SPEED_MPS) else ""
+            # -- judge the state reached: envelope, goal, clearance to the true world
+            with clock("judge"):
+                end = self._judge(k, x)
+        return self._finish(k, x, gout, *end)
+
+    # ------------------------------------------------------------------ the steps
+    def _begin(self) -> None:
+        """The flight's memory: the log, the events, the judge's and the figures' state."""
+        s = self.s
+        sc = s.scenario
+        sched = s.schedule
+        self.dt = sched.dt
+        self.n_ticks = int(math.ceil(s.max_time_s * sched.base_hz))
+        self.judge_period = sched.periods["judge"]
+        self.pending = None  # the sensor pipeline's frame being cast
+        self.events: list[Event] = []
+        self.snapshots: list[Snapshot] = []
+        self.snap_i = 0
+        self.decisions = 0
+        self.mode_ticks: dict[str, int] = {}
+        columns = NUMERIC_COLUMNS + (AUTOPILOT_COLUMNS if s.log_autopilot else ())
+        self.rec = Recorder(self.n_ticks // sched.periods["log"] + 2, columns)
+        state_columns = _STATE_COLUMNS + (AUTOPILOT_COLUMNS if s.log_autopilot else ())
+        self._idx_state = self.rec.index(state_columns)
+        self._idx_all = self.rec.index(state_columns + _GUIDANCE_COLUMNS)
+        self.safety_state = None
+        self.tail = tail_parts(s.body, s.body.half_width_m)
+        self.gates = GateJudge(sc.gate, s.world.ground_height)
+        # the judge (conservative advancement, see NEAR_MISS_M)
+        self.div_att = math.radians(DIVERGED_ATTITUDE_DEG)
+        self.r_body = _body_extent(s.body)
+        self.next_check = 0
+        self.clear_tick, self.clear = -1, math.inf  # the last clearance judged, its tick
+        self.min_clear = math.inf
+        self.near_misses = 0
+        self.in_near = False
+        self.near_t0 = 0.0
+        self.near_min = math.inf
+        # the flight's own figures, every base tick (sim.flight_stats), and the progress
+        # along the route that "reached" needs: its end within goal_radius_m
+        self.goal = np.asarray(sc.route.waypoints[-1], dtype=float)
+        self.goal_r2 = sc.route.goal_radius_m**2 if s.end_at_goal else -1.0
+        route = PreparedRoute.of(sc.route.waypoints)
+        self.route_w, self.s_cum = route.waypoints_ne, route.s_cum_m
+        self.route_length_m = float(self.s_cum[-1])
+        self.progress_goal = self.route_length_m - sc.route.goal_radius_m
+        self.window = float(sc.guidance_params().progress_window_m)
+        self.tr = s.world.terrain.repr()
+        self.skid = float(s.body.skid_below_cg_m)
+        self.acc = new_accumulator()
+
+    def _sense(self, k: int, x: np.ndarray):
+        """The range image at this pose; with the sensor pipeline (a named latency of one
+        sensor period), the frame cast from the previous sensor tick's pose, and this tick's
+        frame started on a helper thread (cast while the guidance, the autopilot and the
+        plant run; joined, always, at the next sensor tick). The first frame is cast at once
+        with the pipeline too: the sensor was on before the flight began."""
+        sensor = self.s.sensor
+        p_W, R_WB = x[SL_P], quat_to_dcm(x[SL_Q])
+        if self.sensor_pipeline and k > 0:
+            frame = self.pending.finish() if self.pending is not None else None
+            self.pending = sensor.scan_start(p_W, R_WB)
+            return frame
+        return sensor.scan(p_W, R_WB)
+
+    def _fuse(self, t: float, x: np.ndarray, frame) -> None:
+        """The database recentred on the helicopter (its shifts are events), then the frame's
+        points fused and the free space along its rays carved (Sec. III.C)."""
+        db = self.s.database
+        for sh in db.recenter((x[0], x[1])):
+            self.events.append(Event(t, "database_shift", _shift_detail(sh)))
+        if frame is not None:
+            db.fuse(frame.points_W)
+            db.carve(frame.origin_W, frame.points_W)
+
+    def _snapshot(self, t: float, x: np.ndarray, frame) -> None:
+        """The snapshots due by now (``fly(snapshots=...)``): the range image and the
+        database as they are after this sensor tick."""
+        times = self.snap_times
+        while frame is not None and self.snap_i < len(times) and times[self.snap_i] <= t + 1e-9:
+            db = self.s.database
+            self.snapshots.append(
+                Snapshot(
+                    t=t,
+                    range_image=frame.ranges.copy(),
+                    db_heights=np.array(db.heights, copy=True),
+                    db_seen=np.array(db.seen, copy=True),
+                    db_origin_ne=tuple(float(v) for v in db.origin_ne),
+                    p_W=x[SL_P].copy(),
+                )
+            )
+            self.snap_i += 1
+
+    def _occupy(self, x: np.ndarray) -> float:
+        """The body is here: nothing in its footprint rises above its lowest point (the
+        database's cells under it). Returns the heading."""
+        psi = float(quat_to_euler(x[SL_Q])[2])
+        occupy_body(self.s.database, self.s.body, self.tail, x[SL_P], psi)
+        return psi
+
+    def _guide(self, t: float, x: np.ndarray, psi: float):
+        """The guidance law's cycle, then the safety layer; its events recorded."""
+        s = self.s
+        p_W, v_W = x[SL_P], x[SL_V]
+        gout = s.guidance.update(p_W.copy(), v_W.copy(), psi, s.database)
+        if s.safety is not None:
+            gout, self.safety_state = s.safety.apply(gout, p_W, v_W, psi, s.database)
+        for kind, detail in gout.events:
+            self.events.append(Event(t, kind, detail))
+            if kind != "pilot_alert":
+                self.decisions += 1
+        return gout
+
+    def _integrate(self, k: int, t: float, x: np.ndarray, stick, gout) -> np.ndarray:
+        """One base tick of the plant with the stick held; the tick counted in the mode in
+        force (summary mode_time_s) and the [[gate]] crossings of the tick (sim/gates.py)."""
+        x_prev0, x_prev1, x_prev2 = x[0], x[1], x[2]
+        x = self.s.helicopter.step(stick, self.dt)
+        if k < self.n_ticks:
+            mode = gout.mode
+            self.mode_ticks[mode] = self.mode_ticks.get(mode, 0) + 1
+        if self.gates:
+            self.gates.step(t, self.dt, x_prev0, x_prev1, -x_prev2, x[0], x[1], -x[2])
+        return x
+
+    def _judge_start(self, x: np.ndarray):
+        """The start state: into the figures (no acceleration commanded yet) and judged for
+        clearance as every state is."""
+        gather_tick(self.acc, x, np.zeros(3), self.tr.kind, self.tr.fp, self.tr.waves,
+                    self.tr.grid, self.skid, self.route_w, self.s_cum, self.window)  # fmt: skip
+        return self._judge_clearance(0, x)
+
+    def _judge(self, k: int, x: np.ndarray):
+        """The verdict on the state reached at base tick ``k``, or None to fly on, in this
+        order: the envelope (diverged); the goal (reached: the route flown to its end; the
+        state at the goal is not judged further); the time (timeout: past the last tick);
+        the clearance to the true world (collided)."""
+        div_att = self.div_att
+        if _diverged_code(x, div_att, DIVERGED_SPEED_MPS):
+            bad = _diverged(x, div_att)
             if bad:
-                outcome, message = Outcome.DIVERGED, f"t = {k * dt:.2f} s: {bad}"
-                break
-            # the state reached, with the a_c that was in force on the way (flight_stats)
-            gather_tick(stats, x, ap.a_c_W, tr.kind, tr.fp, tr.waves, tr.grid,
-                        skid, route_w, s_cum, window)  # fmt: skip
-            dn, de = x[0] - goal[0], x[1] - goal[1]
-            if dn * dn + de * de <= goal_r2 and stats[FS_PROGRESS] >= progress_goal:
-                self._log(rec, k * dt, x, ap, gout, db, math.nan)
-                outcome, message = Outcome.REACHED, Outcome.REACHED.message
-                break
-            T["judge"] += perf() - t1
-        if pending is not None:
-            pending.finish()  # never leave a helper casting into the sensor's buffers
+                return Outcome.DIVERGED, f"t = {k * self.dt:.2f} s: {bad}"
+        # the state reached, with the a_c that was in force on the way (flight_stats)
+        tr = self.tr
+        gather_tick(self.acc, x, self.s.autopilot.a_c_W, tr.kind, tr.fp, tr.waves, tr.grid,
+                    self.skid, self.route_w, self.s_cum, self.window)  # fmt: skip
+        dn, de = x[0] - self.goal[0], x[1] - self.goal[1]
+        if dn * dn + de * de <= self.goal_r2 and self.acc[FS_PROGRESS] >= self.progress_goal:
+            return Outcome.REACHED, Outcome.REACHED.message
+        if k > self.n_ticks:
+            return Outcome.TIMEOUT, Outcome.TIMEOUT.message
+        return self._judge_clearance(k, x)
+
+    def _judge_clearance(self, k: int, x: np.ndarray):
+        """Collision and near misses (the one collision path): the body's clearance to the
+        true world at every slow-loop tick and whenever conservative advancement says it
+        might have closed to NEAR_MISS_M (see there); collided at a clearance <= 0."""
+        if not (k % self.judge_period == 0 or k >= self.next_check):
+            return None
+        t = k * self.dt
+        clear = float(self.s.world.clearance(x[SL_P], quat_to_dcm(x[SL_Q]), self.s.body))
+        self.clear_tick, self.clear = k, clear
+        self.min_clear = min(self.min_clear, clear)
+        self.next_check = k + _ticks_until_check(clear, x, self.r_body, self.dt)
+        if clear < NEAR_MISS_M:
+            if not self.in_near:
+                # (an episode under way at t = 0 is the scene's start, not the flight's)
+                self.near_misses += 1 if k > 0 else 0
+                self.in_near = True
+                self.near_min = clear
+                self.near_t0 = t
+            self.near_min = min(self.near_min, clear)
+        elif self.in_near:
+            self.in_near = False
+            if self.near_t0 > 0.0:
+                self.events.append(
+                    Event(t, "near_miss", _near_detail(self.near_t0, t, self.near_min))
+                )
+        if clear <= 0.0:
+            return Outcome.COLLIDED, _collision_message(t, x[SL_P])
+        return None
+
+    def _clearance_at(self, k: int, x: np.ndarray) -> float:
+        """The clearance of the state of tick ``k`` for its log row: the judged one, or (a
+        log tick the judge skipped) measured for the row alone."""
+        if self.clear_tick == k:
+            return self.clear
+        return float(self.s.world.clearance(x[SL_P], quat_to_dcm(x[SL_Q]), self.s.body))
+
+    def _finish(self, k: int, x: np.ndarray, gout, outcome: Outcome, message: str):
+        """The end: the last state logged when the flight ended on it (reached: no clearance
+        judged there; collided: the clearance that ended it), helpers stopped, the result."""
+        s = self.s
+        t = k * self.dt
+        if outcome is Outcome.REACHED:
+            self._log(t, x, gout, math.nan)
+        elif outcome is Outcome.COLLIDED:
+            self._log(t, x, gout, self.clear)
+        if self.pending is not None:
+            self.pending.finish()  # never leave a helper casting into the sensor's buffers
         if hasattr(s.world, "stop_threads"):
             s.world.stop_threads()  # no idle caster thread outlives the flight
-        if in_near and near_t0 > 0.0:
-            events.append(Event(k * dt, "near_miss", _near_detail(near_t0, k * dt, near_min)))
-        self.near_misses = near_misses
-        self.stats = FlightStats.of(stats, skid)
-        self.mode_time_s = {m: n * dt for m, n in mode_ticks.items()}
-        flight_time = min(k, n_ticks) * dt
+        if self.in_near and self.near_t0 > 0.0:
+            self.events.append(Event(t, "near_miss", _near_detail(self.near_t0, t, self.near_min)))
+        self.stats = FlightStats.of(self.acc, self.skid)
+        self.mode_time_s = {m: n * self.dt for m, n in self.mode_ticks.items()}
+        flight_time = min(k, self.n_ticks) * self.dt
         if self.progress is not None:
-            self.progress(flight_time, s.max_time_s, decisions)
-        return self._result(
-            rec, events, snapshots, outcome, message, flight_time, min_clear, route_ne
-        )
+            self.progress(flight_time, s.max_time_s, self.decisions)
+        return self._result(outcome, message, flight_time)
 
     # ------------------------------------------------------------------ rows and the result
-    def _log(self, rec: Recorder, t, x, ap: Autopilot, gout, db, clear: float) -> None:
-        """One row: the values of _STATE_COLUMNS, then _GUIDANCE_COLUMNS once there is a
-        guidance output (NaN before)."""
+    def _log(self, t, x, gout, clear: float) -> None:
+        """The one log row builder: the values of _STATE_COLUMNS (and AUTOPILOT_COLUMNS when
+        the setup asks for them), then _GUIDANCE_COLUMNS once there is a guidance output
+        (NaN before)."""
+        ap, db, rec = self.s.autopilot, self.s.database, self.rec
         p, v = x[SL_P], x[SL_V]
         p0, p1, p2 = float(p[0]), float(p[1]), float(p[2])
         v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
@@ -550,6 +661,16 @@ class _FlightLoop:
             db.height_at_point(p0, p1),
             clear,
         ]
+        if self.s.log_autopilot:
+            att = ap.attitude_cmd_rad
+            row += [
+                float(ap.envelope_case),
+                att[0] * RAD_TO_DEG,
+                att[1] * RAD_TO_DEG,
+                att[2] * RAD_TO_DEG,
+                ap.collective_cmd,
+                ap.wind_weight,
+            ]
         if gout is None:
             rec.append_values("direct", self._idx_state, row)
             return
@@ -573,19 +694,20 @@ class _FlightLoop:
             row += [st.room_m, rv if rv < math.inf else math.nan, tilt, float(st.nose_turn)]
         rec.append_values(gout.mode, self._idx_all, row)
 
-    def _result(self, rec, events, snapshots, outcome, message, flight_time, min_clear, route_ne):
+    def _result(self, outcome: Outcome, message: str, flight_time: float) -> FlightResult:
         s = self.s
         sc = s.scenario
+        rec = self.rec
         n, e = rec.array("north_m"), rec.array("east_m")
         ground = s.world.ground_height(n, e)
         rec.set_column("h_terrain_m", ground)
         rec.set_column("h_agl_m", rec.array("h_m") - ground)
         rec.set_column("skid_agl_m", rec.array("h_m") - s.body.skid_below_cg_m - ground)
-        rec.set_column("cross_track_m", cross_track(n, e, route_ne))
+        rec.set_column("cross_track_m", cross_track(n, e, self.route_w))
         # Flown specific force (acceleration less gravity, the quantity a_c commands, Eq. 5),
         # from the logged velocity by central differences.
         t = rec.array("t_s")
-        g = self.s.helicopter.params.g_mps2
+        g = s.helicopter.params.g_mps2
         for c, gz in (("n", 0.0), ("e", 0.0), ("d", g)):
             v = rec.array(f"v{c}_mps")
             a = np.gradient(v, t) if t.size > 2 else np.zeros_like(v)
@@ -598,8 +720,8 @@ class _FlightLoop:
             stats=self.stats,
             mode_time_s=self.mode_time_s,
             route_length_m=self.route_length_m,
-            events=events,
-            min_clearance_m=min_clear,
+            events=self.events,
+            min_clearance_m=self.min_clear,
             flight_time_s=flight_time,
             wall_time_s=wall,
             version=__version__,
@@ -613,9 +735,9 @@ class _FlightLoop:
             scenario_name=sc.name,
             scenario_toml=dump_scenario(sc),
             log=rec.to_table(),
-            events=events,
+            events=self.events,
             summary=summary,
-            snapshots=snapshots,
+            snapshots=self.snapshots,
             world=s.world,
         )
 
@@ -690,5 +812,6 @@ __all__ = [
     "default_max_time_s",
     "flight_cycles",
     "fly",
+    "fly_setup",
     "prepare",
 ]

@@ -62,10 +62,22 @@ NUMERIC_COLUMNS = (
     "cross_track_m",
 )
 
+# The autopilot's inner commands, logged after the columns above when the flight asks for
+# them (``sim.loop.FlightSetup.log_autopilot``: the open-air flights' openair.parquet).
+AUTOPILOT_COLUMNS = (
+    "envelope_case",  # control.envelope.EnvelopeCase value (Eqs. 6-16)
+    "phi_cmd_deg",  # attitude command of the force inverse
+    "theta_cmd_deg",
+    "psi_cmd_deg",
+    "coll_cmd",  # collective stick of the force inverse
+    "wind_weight",  # force inverse: 0 heading frame, 1 wind frame
+)
+
 
 class Recorder:
     """Preallocated columns (one contiguous float64 array each, rows of one 2D block) and
-    the mode per row.
+    the mode per row; ``columns``: the numeric columns in their order (default
+    ``NUMERIC_COLUMNS``, the log.parquet of docs/spec/cli.md).
 
     Two ways to add a row: ``append(mode, {column: value})``, or, on the closed loop's hot
     path, ``append_values(mode, index, values)`` with ``index = recorder.index(columns)``
@@ -73,15 +85,16 @@ class Recorder:
     instead of ~20 us; the stored values are the same).
     """
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int, columns: tuple[str, ...] = NUMERIC_COLUMNS):
         self._cap = max(1, int(capacity))
-        self._col = {c: k for k, c in enumerate(NUMERIC_COLUMNS)}
+        self._columns = tuple(columns)
+        self._col = {c: k for k, c in enumerate(self._columns)}
         self._alloc(self._cap)
         self._mode = np.empty(self._cap, dtype=object)
         self.n = 0
 
     def _alloc(self, cap: int) -> None:
-        block = np.full((len(NUMERIC_COLUMNS), cap), np.nan)
+        block = np.full((len(self._columns), cap), np.nan)
         if hasattr(self, "_block"):
             block[:, : self._block.shape[1]] = self._block
         self._block = block
@@ -132,7 +145,7 @@ class Recorder:
 
     @property
     def columns(self) -> tuple[str, ...]:
-        return NUMERIC_COLUMNS
+        return self._columns
 
     def set_column(self, column: str, values: np.ndarray) -> None:
         """Fill a whole column at the end (values computed vectorised over the flight)."""
