@@ -21,6 +21,7 @@ from noeflight.sim.openair import (
     hover_state,
     run_open_air_demo,
 )
+from noeflight.sim.recorder import AUTOPILOT_COLUMNS
 from noeflight.vehicle.params import HelicopterParams
 from noeflight.vehicle.trim import trim
 
@@ -177,3 +178,19 @@ def test_closed_loop_bank_within_phi_max_closed_row():
 def test_closed_loop_bank_within_phi_max_fig6():
     bank, phi_max = _closed_loop_max_bank("fig6")  # measured 30.2 deg
     assert bank <= phi_max + BANK_TOLERANCE_DEG
+
+
+def test_open_air_flights_are_judged_by_the_closed_loop():
+    # The open-air flights fly sim.loop's one loop over flat ground at 0 m: commanded 5 m
+    # below the ground from a hover at 5 m, the helicopter descends until the judge finds the
+    # body touching the ground; the time history ends there (clearance <= 0, skids down).
+    x0 = hover_state((0.0, 0.0, -5.0), 0.0)
+    cmd = PathCommand(end_ne=(0.0, 0.0), speed_mps=0.0, gamma_rad=0.0, r_zd_m=5.0)
+    log = fly_open_air(x0, lambda t, x: cmd, 30.0)
+    assert log["t_s"][-1] < 30.0
+    assert log["clearance_m"][-1] <= 0.0
+    assert np.all(log["clearance_m"][:-1] > 0.0)
+    assert log["skid_agl_m"][-1] < 0.5 < log["skid_agl_m"][0]
+    # every row has the autopilot's inner commands, one row per slow-loop step
+    assert set(AUTOPILOT_COLUMNS) <= set(log)
+    np.testing.assert_allclose(np.diff(log["t_s"][:-1]), 1.0 / AP.slow_rate_hz, atol=1e-12)

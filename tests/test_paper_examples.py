@@ -12,6 +12,7 @@ import pytest
 
 from noeflight.scenario.load import load_scenario
 from noeflight.sim.loop import fly
+from noeflight.sim.metrics import cross_track
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.world.build import build_world
@@ -54,15 +55,10 @@ def _get(flights, name, model):
 
 
 def _distance_to_polyline(p_ne, waypoints):
-    """Horizontal distance of each point (N, 2) to the piecewise-linear route (by hand)."""
+    """Horizontal distance of each point (N, 2) to the piecewise-linear route (the loop's
+    cross-track, checked by hand in tests/test_sim_parts.py)."""
     p = np.asarray(p_ne, dtype=float).reshape(-1, 2)
-    w = np.asarray(waypoints, dtype=float)
-    best = np.full(len(p), np.inf)
-    for a, b in zip(w[:-1], w[1:], strict=True):
-        ab = b - a
-        t = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
-        best = np.minimum(best, np.hypot(*(p - (a + t[:, None] * ab)).T))
-    return best
+    return cross_track(p[:, 0], p[:, 1], np.asarray(waypoints, dtype=float))
 
 
 @pytest.mark.slow

@@ -83,11 +83,14 @@ def route_progress(route_w, s_cum, pn, pe, s_min, s_max):
 
 
 @njit(cache=True)
-def _cross_track(route_w, pn, pe):
-    """Distance from the whole route polyline (``metrics.cross_track`` for one point)."""
+def polyline_distance(route_w, pn, pe):
+    """Horizontal distance of (pn, pe) from the polyline ``route_w`` (N, 2) north-east: to
+    the nearest point of its nearest leg. The package's one polyline distance: the summary's
+    cross-track at every tick here, the log's column (``polyline_distances``)."""
     n_w = route_w.shape[0]
     if n_w < 2:
-        return math.hypot(pn - route_w[0, 0], pe - route_w[0, 1])
+        dn, de = pn - route_w[0, 0], pe - route_w[0, 1]
+        return math.sqrt(dn * dn + de * de)
     best = math.inf
     for k in range(n_w - 1):
         an, ae = route_w[k, 0], route_w[k, 1]
@@ -95,8 +98,18 @@ def _cross_track(route_w, pn, pe):
         L2 = dn * dn + de * de
         t = ((pn - an) * dn + (pe - ae) * de) / L2 if L2 > 0.0 else 0.0
         t = min(max(t, 0.0), 1.0)
-        best = min(best, math.hypot(pn - (an + t * dn), pe - (ae + t * de)))
+        qn, qe = pn - (an + t * dn), pe - (ae + t * de)
+        best = min(best, math.sqrt(qn * qn + qe * qe))
     return best
+
+
+@njit(cache=True)
+def polyline_distances(route_w, n, e):
+    """``polyline_distance`` of every point (n[i], e[i])."""
+    out = np.empty(n.shape[0])
+    for i in range(n.shape[0]):
+        out[i] = polyline_distance(route_w, n[i], e[i])
+    return out
 
 
 @njit(cache=True)
@@ -113,7 +126,7 @@ def gather_tick(acc, x, a_c, tkind, tfp, twaves, tgrid, skid_below_m, route_w, s
     acc[FS_AGL_SUM] += agl
     acc[FS_AGL_MAX] = max(acc[FS_AGL_MAX], agl)
     acc[FS_SKID_AGL_MIN] = min(acc[FS_SKID_AGL_MIN], agl - skid_below_m)
-    acc[FS_CROSS_MAX] = max(acc[FS_CROSS_MAX], _cross_track(route_w, pn, pe))
+    acc[FS_CROSS_MAX] = max(acc[FS_CROSS_MAX], polyline_distance(route_w, pn, pe))
     euler = quat_to_euler(x[I_Q : I_Q + 4])  # (as the log's phi_deg, theta_deg)
     acc[FS_BANK_MAX] = max(acc[FS_BANK_MAX], abs(euler[0]))
     acc[FS_PITCH_MAX] = max(acc[FS_PITCH_MAX], abs(euler[1]))

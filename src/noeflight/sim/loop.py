@@ -152,7 +152,12 @@ class FlightSetup:
 
 
 def prepare(
-    scenario: Scenario, *, sensor_threads: int = 2, world=None, start: PlantStart | None = None
+    scenario: Scenario,
+    *,
+    sensor_threads: int = 2,
+    world=None,
+    start: PlantStart | None = None,
+    sensing: bool = True,
 ) -> FlightSetup:
     """Build the world, the helicopter in trim at the start, the sensor, the database, the
     guidance and the autopilot for one flight. A scenario with a ``[variation]`` table is
@@ -160,7 +165,8 @@ def prepare(
     ``world``: that scene's world already built (``build_world(realize(scenario)[0])``: it
     holds no flight's state, so flights of one scenario and seed may share it). ``start``:
     the plant already in the state to fly from (``vehicle.plant.PlantStart``), instead of
-    the scenario's start; the autopilot then holds that state's own heading."""
+    the scenario's start; the autopilot then holds that state's own heading. ``sensing``
+    False: no range sensor (``FlightSetup.sensor`` None) and no ray caster built."""
     scenario, variation = realize(scenario)
     world = build_world(scenario) if world is None else world
     vparams = VEHICLE_MODELS[scenario.vehicle.model]()
@@ -202,9 +208,11 @@ def prepare(
     sensor_rng = np.random.default_rng(
         np.random.SeedSequence(scenario.seed, spawn_key=(SENSOR_STREAM_KEY,))
     )
-    sensor = RangeSensor(sp, world, sensor_rng, threads=sensor_threads)
-    if hasattr(world, "prepare_caster"):
-        world.prepare_caster()  # the ray caster's scene, built here rather than in frame 0
+    sensor = None
+    if sensing:
+        sensor = RangeSensor(sp, world, sensor_rng, threads=sensor_threads)
+        if hasattr(world, "prepare_caster"):
+            world.prepare_caster()  # the ray caster's scene, built here rather than in frame 0
     database = InertialDatabase(
         world.prior.height,
         (n0, e0),

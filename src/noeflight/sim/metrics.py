@@ -7,19 +7,17 @@ from collections import Counter
 
 import numpy as np
 
-from noeflight.sim.flight_stats import FlightStats
+from noeflight.sim.flight_stats import FlightStats, polyline_distances
 
 
 def cross_track(n: np.ndarray, e: np.ndarray, route_ne: np.ndarray) -> np.ndarray:
-    """Horizontal distance of each point from the piecewise-linear route (vectorised)."""
-    p = np.stack([n, e], axis=1)[:, None, :]  # (N, 1, 2)
-    a = route_ne[:-1][None, :, :]  # (1, S, 2)
-    b = route_ne[1:][None, :, :]
-    ab = b - a
-    L2 = np.sum(ab * ab, axis=2)
-    s = np.clip(np.sum((p - a) * ab, axis=2) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
-    d = p - (a + s[..., None] * ab)
-    return np.sqrt(np.min(np.sum(d * d, axis=2), axis=1))
+    """Horizontal distance of each point from the piecewise-linear route
+    (``flight_stats.polyline_distance``, the one polyline distance)."""
+
+    def f64(a):
+        return np.ascontiguousarray(a, dtype=np.float64)
+
+    return polyline_distances(f64(route_ne).reshape(-1, 2), f64(n).ravel(), f64(e).ravel())
 
 
 def summarise(

@@ -1,34 +1,46 @@
-"""Open-air flights of the autopilot alone (no obstacles, no guidance): the issue-2 demo.
+"""Open-air flights of the autopilot (no obstacles, no avoidance): the autopilot's demonstration.
 
-``fly_open_air`` closes the loop autopilot + helicopter at the base rate, with the path
-commands coming from any callable (the path feeder, or a fixed command for a hover-turn),
-and returns the time history, one row per slow-loop step. ``run_open_air_demo`` flies the
-demonstration path (from hover, 15 kt, 90-degree corners, a 10 m climb, back to hover) and
-writes it as ``openair.parquet``.
+Every open-air flight is flown by the closed loop (``sim.loop``), the one loop ``noe fly``
+flies, over flat empty ground at 0 m and with no range sensor: its guidance law hands the
+autopilot a ``PathCommand`` at every slow-loop step, either the path feeder's along 3D
+waypoints (``PathFeederLaw``, ``control/path_feeder.py``) or one from any function of (time,
+state) (``fly_open_air``). The loop does not end the flight at the route's end: it lasts its
+duration (the demonstration's closing hover is flown), unless the body touches the ground
+(collided: the time history ends there) or the state diverges (``FloatingPointError``).
+
+The time history is the loop's log (one row per slow-loop step, ``COLUMNS`` among its
+columns) with the autopilot's inner commands (``recorder.AUTOPILOT_COLUMNS``); the flown
+specific force ``af_*`` is the loop's, a central difference of the logged velocity.
+``run_open_air_demo`` flies the demonstration path (from hover, 15 kt, 90-degree corners, a
+10 m climb, back to hover) and writes it as ``openair.parquet`` with ``alt_err_m``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.control.params import AutopilotParams
 from noeflight.control.path_feeder import PathFeeder, PathFeederParams
 from noeflight.frames import quat_to_euler
-from noeflight.sim.recorder import STATE_COLUMNS
-from noeflight.units import KT_TO_MPS, RAD_TO_DEG
-from noeflight.vehicle.model import BASE_DT_S, Helicopter, derivatives_compiled
-from noeflight.vehicle.params import HelicopterParams, generic_helicopter, pack
-from noeflight.vehicle.plant import Plant, start_plant
-from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.guidance.base import GuidanceOutput
+from noeflight.scenario.load import scenario_from_dict
+from noeflight.sim.loop import flight_cycles, prepare
+from noeflight.sim.metrics import cross_track
+from noeflight.sim.outcome import Outcome
+from noeflight.sim.recorder import AUTOPILOT_COLUMNS, STATE_COLUMNS
+from noeflight.units import KT_TO_MPS
+from noeflight.vehicle.model import Helicopter
+from noeflight.vehicle.params import HelicopterParams, generic_helicopter
+from noeflight.vehicle.plant import Plant, PlantStart, start_plant
+from noeflight.vehicle.state import SL_Q
 from noeflight.vehicle.trim import trim
 
 # The demonstration path: [north, east, h up] in metres. From a hover at 10 m, 150 m legs
@@ -44,7 +56,14 @@ DEMO_WAYPOINTS_NEH = (
 DEMO_SPEED_KT = 15.0
 # 600 m at 7.7 m/s is 78 s; 22 s more to accelerate, round the corners and settle.
 DEMO_DURATION_S = 100.0
+# The route of a flight driven by commands alone (``fly_open_air`` without ``route_ne``):
+# a leg this long from the start along its heading. The loop needs a route for its progress
+# and cross-track figures; such a flight follows none, so its time history drops
+# cross_track_m.
+COMMAND_ROUTE_M = 1.0
 
+# The columns every open-air time history has (the demonstration's openair.parquet adds
+# cross_track_m and alt_err_m; the loop's other columns come too).
 COLUMNS = (
     *STATE_COLUMNS,
     "ad_n_mps2",  # desired acceleration a_d (Eqs. 3-4)
@@ -54,17 +73,56 @@ COLUMNS = (
     "af_e_mps2",
     "af_d_mps2",
     "k_envelope",  # k of Eq. (9)
-    "envelope_case",  # control.envelope.EnvelopeCase value
-    "phi_cmd_deg",  # attitude command of the force inverse
-    "theta_cmd_deg",
-    "psi_cmd_deg",
-    "coll_cmd",
-    "wind_weight",  # force inverse: 0 heading frame, 1 wind frame
+    *AUTOPILOT_COLUMNS,
     "path_end_n_m",
     "path_end_e_m",
     "h_cmd_m",  # -r_zd
     "speed_cmd_mps",  # V_d
 )
+
+CommandFn = Callable[[float, np.ndarray], PathCommand]
+
+
+def _output(cmd: PathCommand) -> GuidanceOutput:
+    """An open-air law's cycle as the loop takes it: the command flown straight, its path end
+    as the reference point, no decisions (no events)."""
+    return GuidanceOutput(
+        command=cmd,
+        mode="direct",
+        reference_ne=cmd.end_ne,
+        path_end_ne=cmd.end_ne,
+        safe_speed_mps=cmd.speed_mps,
+        h_cmd_m=-cmd.r_zd_m,
+        events=(),
+    )
+
+
+class PathFeederLaw:
+    """Guidance law of the open-air demonstration: at every cycle the path feeder's command
+    for the helicopter where it is (``control/path_feeder.py``: a carrot a few seconds
+    ahead along the polyline, its height profile, the stop at its end)."""
+
+    def __init__(self, feeder: PathFeeder) -> None:
+        self.feeder = feeder
+
+    def reset(self) -> None:
+        self.feeder.reset()
+
+    def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
+        return _output(self.feeder.update(p_W, v_W))
+
+
+class _DrivenLaw:
+    """Guidance law whose command is set before each cycle by whoever drives the loop
+    (``fly_open_air``: ``commands(t, x)`` at each ``GuidanceTick``)."""
+
+    command: PathCommand
+
+    def reset(self) -> None:
+        pass
+
+    def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
+        return _output(self.command)
 
 
 def hover_state(p_W=(0.0, 0.0, -10.0), heading_rad: float = 0.0, vehicle=None) -> np.ndarray:
@@ -73,167 +131,112 @@ def hover_state(p_W=(0.0, 0.0, -10.0), heading_rad: float = 0.0, vehicle=None) -
     return trim(vehicle, 0.0, heading_rad, p_W=p_W).x
 
 
+def distance_to_polyline(points_ne: np.ndarray, waypoints_ne: np.ndarray) -> np.ndarray:
+    """Horizontal distance of each (N, 2) point to the nearest leg of the polyline: the
+    loop's cross-track (``sim.metrics.cross_track``)."""
+    pts = np.asarray(points_ne, dtype=float).reshape(-1, 2)
+    return cross_track(pts[:, 0], pts[:, 1], np.asarray(waypoints_ne, dtype=float))
+
+
+def _plant_start(x0: np.ndarray, plant: Plant | None, vehicle: HelicopterParams | None):
+    """The plant reset to x0: ``plant``, or the generic model of ``vehicle``."""
+    if plant is None:
+        vehicle = vehicle if vehicle is not None else generic_helicopter()
+        plant = Helicopter(vehicle)
+    plant.reset(np.asarray(x0, dtype=float))
+    return PlantStart(plant=plant, x0=plant.x, model=plant.params)
+
+
+def _model_name(plant: Plant) -> str:
+    return "generic" if isinstance(plant, Helicopter) else "jsbsim"
+
+
+def _fly(
+    start: PlantStart,
+    law,
+    duration_s: float,
+    autopilot_params: AutopilotParams | None,
+    route_ne,
+    commands: CommandFn | None = None,
+) -> dict[str, np.ndarray]:
+    """Fly ``law`` from ``start`` for ``duration_s`` through the closed loop; the numeric
+    columns of its log."""
+    ap = autopilot_params if autopilot_params is not None else AutopilotParams()
+    x0 = start.x0
+    # the flight as a scenario: flat empty ground at 0 m, the route, the duration; the law
+    # every slow-loop step, the log every slow-loop step, no safety layer (nothing to see)
+    raw = {
+        "name": "openair",
+        "description": "open air: the autopilot fed a path over flat empty ground",
+        "flight": {
+            "speed_kt": DEMO_SPEED_KT,  # read by no open-air law: each sets its own speed
+            "start": [float(x0[0]), float(x0[1])],
+            "start_speed_kt": 0.0,
+            "max_time_s": float(duration_s),
+        },
+        "route": {"waypoints": [[float(n), float(e)] for n, e in route_ne]},
+        "guidance": {"rate_hz": ap.slow_rate_hz, "safety_layer": False},
+        "autopilot": dataclasses.asdict(ap),
+        "vehicle": {"model": _model_name(start.plant)},
+        "sim": {"log_rate_hz": ap.slow_rate_hz, "sensor_pipeline": False},
+    }
+    setup = prepare(scenario_from_dict(raw, source="<openair>"), start=start, sensing=False)
+    setup.guidance = law
+    setup.end_at_goal, setup.log_autopilot = False, True
+    cycles = flight_cycles(setup, sensor_pipeline=False)
+    try:
+        while True:
+            tick = next(cycles)
+            if commands is not None:
+                law.command = commands(tick.t_s, tick.x)
+    except StopIteration as end:
+        result = end.value
+    if result.summary["outcome"] == Outcome.DIVERGED.value:
+        raise FloatingPointError(f"open-air flight diverged: {result.summary['outcome_message']}")
+    log = result.log
+    return {c: log.column(c).to_numpy() for c in log.column_names if c != "mode"}
+
+
 def fly_open_air(
     x0: np.ndarray,
-    commands: Callable[[float, np.ndarray], PathCommand],
+    commands: CommandFn,
     duration_s: float,
     autopilot_params: AutopilotParams | None = None,
     vehicle: HelicopterParams | None = None,
     plant: Plant | None = None,
+    route_ne=None,
 ) -> dict[str, np.ndarray]:
-    """Fly autopilot + plant from state x0 for duration_s; ``commands(t_s, x)`` is called at
-    every slow-loop step. Returns the time history (columns ``COLUMNS``).
+    """Fly autopilot + plant from state x0 for duration_s through the closed loop;
+    ``commands(t_s, x)`` gives the path command at every slow-loop step. Returns the time
+    history (``COLUMNS`` among its columns).
 
     ``plant``: any Plant (vehicle/plant.py), reset to x0 here, its ``params`` the model the
-    autopilot inverts; None: the generic model of ``vehicle``. The flown specific force
-    is the generic model's derivative, or a central difference of the plant's velocity."""
-    if plant is not None:
-        return _fly_plant(plant, x0, commands, duration_s, autopilot_params)
-    vehicle = vehicle if vehicle is not None else generic_helicopter()
-    ap = Autopilot(autopilot_params, vehicle, base_rate_hz=1.0 / BASE_DT_S)
-    heli = Helicopter(vehicle)
-    heli.reset(x0)
-    ap.reset(heli.x)
-    P = pack(vehicle)
-    period = round(1.0 / (BASE_DT_S * ap.params.slow_rate_hz))
-    n = int(round(duration_s / BASE_DT_S))
-    rows = np.full((n // period + 1, len(COLUMNS)), np.nan)
-    x = heli.x
-    cmd = None
-    g = vehicle.g_mps2
-    j = 0
-    for k in range(n + 1):
-        if k % period == 0:
-            t = k * BASE_DT_S
-            cmd = commands(t, x)
-        stick = ap.update(k, x, cmd)
-        if k % period == 0:
-            xd = derivatives_compiled(x, stick, P)
-            e = quat_to_euler(np.ascontiguousarray(x[SL_Q]))
-            ec = ap.attitude_cmd_rad
-            v = x[SL_V]
-            rows[j] = (
-                t,
-                x[0],
-                x[1],
-                -x[2],
-                math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
-                v[0],
-                v[1],
-                v[2],
-                e[0] * RAD_TO_DEG,
-                e[1] * RAD_TO_DEG,
-                e[2] * RAD_TO_DEG,
-                *(x[SL_OMEGA] * RAD_TO_DEG),
-                *stick,
-                *ap.a_c_W,
-                *ap.a_d_W,
-                xd[3],
-                xd[4],
-                xd[5] - g,
-                ap.k,
-                float(ap.envelope_case),
-                ec[0] * RAD_TO_DEG,
-                ec[1] * RAD_TO_DEG,
-                ec[2] * RAD_TO_DEG,
-                ap.collective_cmd,
-                ap.wind_weight,
-                cmd.end_ne[0],
-                cmd.end_ne[1],
-                -cmd.r_zd_m,
-                cmd.speed_mps,
-            )
-            j += 1
-        if k < n:
-            x = heli.step(stick)
-    rows = rows[:j]
-    if not np.all(np.isfinite(x)):
-        raise FloatingPointError("open-air flight diverged (non-finite state)")
-    return {c: rows[:, i] for i, c in enumerate(COLUMNS)}
+    autopilot inverts; None: the generic model of ``vehicle``. ``route_ne``: the polyline
+    (north, east) the commands follow, for the cross_track_m column; None: no route
+    (``COMMAND_ROUTE_M``)."""
+    start = _plant_start(x0, plant, vehicle)
+    return _fly_commands(start, commands, duration_s, autopilot_params, route_ne)
 
 
-def _row(t, x, stick, ap, cmd, af) -> tuple:
-    e = quat_to_euler(np.ascontiguousarray(x[SL_Q]))
-    ec = ap.attitude_cmd_rad
-    v = x[SL_V]
-    return (
-        t,
-        x[0],
-        x[1],
-        -x[2],
-        math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
-        v[0],
-        v[1],
-        v[2],
-        e[0] * RAD_TO_DEG,
-        e[1] * RAD_TO_DEG,
-        e[2] * RAD_TO_DEG,
-        *(x[SL_OMEGA] * RAD_TO_DEG),
-        *stick,
-        *ap.a_c_W,
-        *ap.a_d_W,
-        *af,
-        ap.k,
-        float(ap.envelope_case),
-        ec[0] * RAD_TO_DEG,
-        ec[1] * RAD_TO_DEG,
-        ec[2] * RAD_TO_DEG,
-        ap.collective_cmd,
-        ap.wind_weight,
-        cmd.end_ne[0],
-        cmd.end_ne[1],
-        -cmd.r_zd_m,
-        cmd.speed_mps,
-    )
+def _fly_commands(
+    start: PlantStart,
+    commands: CommandFn,
+    duration_s: float,
+    autopilot_params: AutopilotParams | None = None,
+    route_ne=None,
+) -> dict[str, np.ndarray]:
+    """``fly_open_air`` from a plant already in its start state."""
+    if route_ne is not None:
+        return _fly(start, _DrivenLaw(), duration_s, autopilot_params, route_ne, commands)
+    psi = float(quat_to_euler(np.ascontiguousarray(start.x0[SL_Q]))[2])
+    n0, e0 = float(start.x0[0]), float(start.x0[1])
+    leg = ((n0, e0), (n0 + COMMAND_ROUTE_M * math.cos(psi), e0 + COMMAND_ROUTE_M * math.sin(psi)))
+    log = _fly(start, _DrivenLaw(), duration_s, autopilot_params, leg, commands)
+    del log["cross_track_m"]  # the distance from a route it does not follow
+    return log
 
 
-def _fly_plant(plant, x0, commands, duration_s, autopilot_params) -> dict[str, np.ndarray]:
-    """fly_open_air on any Plant: the flown specific force from the velocity by central
-    differences over one base step either side of the row."""
-    vehicle = plant.params
-    ap = Autopilot(autopilot_params, vehicle, base_rate_hz=1.0 / BASE_DT_S)
-    plant.reset(x0)
-    x = plant.x
-    ap.reset(x)
-    period = round(1.0 / (BASE_DT_S * ap.params.slow_rate_hz))
-    n = int(round(duration_s / BASE_DT_S))
-    rows = np.full((n // period + 1, len(COLUMNS)), np.nan)
-    g = vehicle.g_mps2
-    cmd = None
-    v_prev = x[SL_V].copy()
-    pending = None  # (row index, velocity one step before)
-    j = 0
-    i_af = COLUMNS.index("af_n_mps2")
-    for k in range(n + 1):
-        if k % period == 0:
-            cmd = commands(k * BASE_DT_S, x)
-        stick = ap.update(k, x, cmd)
-        if k % period == 0:
-            rows[j] = _row(k * BASE_DT_S, x, stick, ap, cmd, (math.nan,) * 3)
-            pending = (j, v_prev)
-            j += 1
-        v_prev = x[SL_V].copy()
-        if k < n:
-            x = plant.step(stick, BASE_DT_S)
-            if pending is not None:
-                af = (x[SL_V] - pending[1]) / (2.0 * BASE_DT_S)
-                af[2] -= g
-                rows[pending[0], i_af : i_af + 3] = af
-                pending = None
-    rows = rows[:j]
-    if not np.all(np.isfinite(x)):
-        raise FloatingPointError("open-air flight diverged (non-finite state)")
-    return {c: rows[:, i] for i, c in enumerate(COLUMNS)}
-
-
-def feeder_commands(feeder: PathFeeder) -> Callable[[float, np.ndarray], PathCommand]:
-    def commands(t_s: float, x: np.ndarray) -> PathCommand:
-        return feeder.update(x[SL_P], x[SL_V])
-
-    return commands
-
-
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class _VehicleChoice:
     """The scenario's [vehicle] table's keys, for a flight without a scenario."""
 
@@ -242,21 +245,17 @@ class _VehicleChoice:
 
 
 def _flat_ground(n, e) -> np.ndarray:
-    """The open-air demo's ground: flat at 0 m."""
+    """The open-air flights' ground: flat at 0 m (the loop's world, written into JSBSim)."""
     return np.zeros_like(np.asarray(n, dtype=float))
 
 
-def distance_to_polyline(points_ne: np.ndarray, waypoints_ne: np.ndarray) -> np.ndarray:
-    """Horizontal distance of each point to the nearest leg of the polyline (cross-track)."""
-    pts = np.asarray(points_ne, float)
-    wp = np.asarray(waypoints_ne, float)
-    best = np.full(len(pts), np.inf)
-    for a, b in zip(wp[:-1], wp[1:], strict=True):
-        d = b - a
-        f = np.clip(((pts - a) @ d) / (d @ d), 0.0, 1.0)
-        q = a + f[:, None] * d
-        best = np.minimum(best, np.hypot(*(pts - q).T))
-    return best
+def _start(model: str, p_W, heading_rad: float, vehicle: HelicopterParams | None = None):
+    """Plant ``model`` reset to its trimmed hover at p_W (the generic one with ``vehicle``'s
+    parameters; JSBSim trimmed on itself over the flat ground)."""
+    if model == "generic":
+        return _plant_start(hover_state(p_W, heading_rad, vehicle), None, vehicle)
+    start = start_plant(_VehicleChoice(model), 0.0, heading_rad, p_W, _flat_ground)
+    return _plant_start(start.x0, start.plant, None)
 
 
 def fly_demo(
@@ -266,8 +265,8 @@ def fly_demo(
     model: str = "generic",
 ) -> tuple[dict[str, np.ndarray], PathFeeder]:
     """The demonstration flight (DEMO_WAYPOINTS_NEH at DEMO_SPEED_KT from a hover) on the
-    plant ``model`` ("generic", with ``vehicle``'s parameters, or "jsbsim": JSBSim's AH-1S
-    over flat ground at 0 m)."""
+    plant ``model`` ("generic", with ``vehicle``'s parameters, or "jsbsim": JSBSim's AH-1S),
+    its law the path feeder (``PathFeederLaw``)."""
     ap_params = autopilot_params if autopilot_params is not None else AutopilotParams()
     wp = np.array(DEMO_WAYPOINTS_NEH)
     feeder = PathFeeder(
@@ -278,23 +277,10 @@ def fly_demo(
     )
     leg = wp[1, :2] - wp[0, :2]
     p0 = (wp[0, 0], wp[0, 1], -wp[0, 2])
-    heading = math.atan2(leg[1], leg[0])
-    if model == "generic":
-        x0 = hover_state(p0, heading, vehicle)
-        log = fly_open_air(x0, feeder_commands(feeder), DEMO_DURATION_S, ap_params, vehicle)
-    else:
-        start = start_plant(_VehicleChoice(model), 0.0, heading, p0, _flat_ground)
-        log = fly_open_air(
-            start.x0, feeder_commands(feeder), DEMO_DURATION_S, ap_params, plant=start.plant
-        )
-    pts = np.column_stack([log["north_m"], log["east_m"]])
-    log["cross_track_m"] = distance_to_polyline(pts, wp[:, :2])
+    start = _start(model, p0, math.atan2(leg[1], leg[0]), vehicle)
+    log = _fly(start, PathFeederLaw(feeder), DEMO_DURATION_S, ap_params, wp[:, :2])
     log["alt_err_m"] = log["h_m"] - log["h_cmd_m"]
     return log, feeder
-
-
-def _start(model: str, p_W, heading_rad: float):
-    return start_plant(_VehicleChoice(model), 0.0, heading_rad, p_W, _flat_ground)
 
 
 def fly_hover_turn(model: str = "generic", duration_s: float = 20.0) -> dict[str, np.ndarray]:
@@ -311,10 +297,7 @@ def fly_hover_turn(model: str = "generic", duration_s: float = 20.0) -> dict[str
             heading_rad=math.pi,
         )  # fmt: skip
 
-    if model == "generic":
-        return fly_open_air(hover_state(p0, 0.0), cmd, duration_s)
-    start = _start(model, p0, 0.0)
-    return fly_open_air(start.x0, cmd, duration_s, plant=start.plant)
+    return _fly_commands(_start(model, p0, 0.0), cmd, duration_s)
 
 
 def tracking_figures(model: str = "generic") -> dict[str, float]:
