@@ -22,8 +22,9 @@ SRC = Path(noeflight.__file__).resolve().parent
 # The declared order, lowest first. A module belongs to the layer of the longest entry that
 # names it or a package above it; every module must belong to one.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    # (protocols imports nothing at run time; rates is the loop's clock)
     ("foundations", ("noeflight._version", "noeflight._jit", "noeflight.frames",
-                     "noeflight.units")),
+                     "noeflight.units", "noeflight.rates", "noeflight.protocols")),
     # the parameter dataclasses the scenario fills from its tables (and the world reads)
     ("parameters", ("noeflight.sensing.params", "noeflight.control.params",
                     "noeflight.guidance.params")),
@@ -40,12 +41,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("front", ("noeflight.cli", "noeflight.api", "noeflight")),
 )  # fmt: skip
 
-# Imports allowed against the order for now. Each is a known move under way; the test fails
-# once the import is gone, so that its line here is deleted with it.
-ALLOWED_UPWARD = {
-    # DELETE when sim/rates.py has moved below control (the rate schedule is not sim's)
-    ("noeflight.control.autopilot", "noeflight.sim.rates"),
-}
+# Imports allowed against the order for now, each a known move under way (none today); the
+# test fails once one is gone, so that its line here is deleted with it.
+ALLOWED_UPWARD: set[tuple[str, str]] = set()
 # Cycles known and left for their owners (same rule: the test fails once one is gone).
 KNOWN_CYCLES = {
     # the plant asks the identification for its model, which drives a bare plant

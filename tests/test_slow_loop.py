@@ -15,6 +15,8 @@ from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.control.envelope import EnvelopeCase
 from noeflight.control.params import AutopilotParams
+from noeflight.rates import SimParams
+from noeflight.vehicle.params import generic_helicopter
 from noeflight.vehicle.state import make_state
 
 G = 9.80665
@@ -22,7 +24,7 @@ G = 9.80665
 
 def slow_step(cmd: PathCommand, p_W, v_W, params: AutopilotParams) -> Autopilot:
     """One slow-loop step of the flown autopilot (the generic vehicle, g = G) at p_W, v_W."""
-    ap = Autopilot(params)
+    ap = Autopilot(params, generic_helicopter(), base_rate_hz=SimParams().base_rate_hz)
     assert ap.vehicle.g_mps2 == G
     ap.slow_update(make_state(p_W=p_W, v_W=v_W), cmd)
     return ap

@@ -14,7 +14,7 @@ never from the log's rows; "reached" means the route has been flown to its end: 
 guidance's definition) within ``goal_radius_m`` of the route's length, so a route that
 returns to its start is not reached at t = 0.
 
-Every component runs on integer ticks of the base rate (``sim.rates``); time is ``k * dt``.
+Every component runs on integer ticks of the base rate (``noeflight.rates``); time is ``k * dt``.
 Randomness: the world draws from ``SeedSequence(seed)`` (so a saved scenario rebuilds the
 same world for the report); the sensor noise from an independent stream of the same seed.
 
@@ -38,6 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from noeflight import protocols
 from noeflight._jit import njit
 from noeflight._version import __version__
 from noeflight.control.autopilot import Autopilot
@@ -46,6 +47,7 @@ from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
 from noeflight.guidance.reference_point import PreparedRoute
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
+from noeflight.rates import RateSchedule
 from noeflight.scenario.duration import default_max_time_s
 from noeflight.scenario.load import dump_scenario
 from noeflight.scenario.schema import Scenario
@@ -56,13 +58,12 @@ from noeflight.sim.flight_stats import FS_PROGRESS, FlightStats, gather_tick, ne
 from noeflight.sim.gates import GateJudge
 from noeflight.sim.metrics import cross_track, summarise
 from noeflight.sim.outcome import Outcome
-from noeflight.sim.rates import RateSchedule
 from noeflight.sim.recorder import AUTOPILOT_COLUMNS, NUMERIC_COLUMNS, STATE_COLUMNS, Recorder
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
-from noeflight.vehicle.plant import Plant, PlantStart, start_plant
+from noeflight.vehicle.plant import PlantStart, start_plant
 from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
@@ -134,10 +135,10 @@ class FlightSetup:
     scenario: Scenario
     world: object
     body: object
-    helicopter: Plant
-    sensor: RangeSensor | None
+    helicopter: protocols.Plant
+    sensor: protocols.RangeSensor | None
     database: InertialDatabase
-    guidance: object
+    guidance: protocols.GuidanceLaw
     safety: SafetyLayer | None
     autopilot: Autopilot
     schedule: RateSchedule
@@ -187,11 +188,12 @@ def prepare(
     )
     # Start: at the flight's clearance above the true ground (skids at clearance_ft), in
     # steady level flight at flight.start_speed_kt (default: the nominal speed) along the
-    # initial heading.
+    # initial heading. On a slope the clearance is kept under the whole body: the ground is
+    # the highest within the body's reach of the start (the tail rotor is ~9 m from the CG).
     n0, e0 = (float(v) for v in scenario.flight.start)
     heading = scenario.initial_heading_rad()
     if start is None:
-        ground = float(world.ground_height(np.array([n0]), np.array([e0]))[0])
+        ground = _highest_ground_near(world, n0, e0, _body_extent(body))
         h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
         # The plant of vehicle.model in steady flight there at flight.start_speed_kt
         # (default: the nominal speed; vehicle/plant.py); the autopilot inverts its model
@@ -465,7 +467,7 @@ class _FlightLoop:
         self.window = float(sc.guidance_params().progress_window_m)
         self.tr = s.world.terrain.repr()
         self.skid = float(s.body.skid_below_cg_m)
-        self.acc = new_accumulator()
+        self.acc = new_accumulator(self.dt)
 
     def _sense(self, k: int, x: np.ndarray):
         """The range image at this pose; with the sensor pipeline (a named latency of one
@@ -777,6 +779,18 @@ def _diverged(x: np.ndarray, att_limit: float) -> str:
     if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > DIVERGED_SPEED_MPS:
         return "speed left the envelope"
     return ""
+
+
+def _highest_ground_near(world, n0: float, e0: float, reach_m: float) -> float:
+    """The highest true ground at the point and on rings of it out to ``reach_m``: a
+    polar sampling (every 22.5 deg; rings at 1/4, 1/2, 3/4 and all of the reach), fine enough
+    at a body's reach (~9 m: 3.5 m between samples on the outer ring) for terrain, whose
+    features are tens of metres."""
+    az = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+    rings = reach_m * np.array([0.25, 0.5, 0.75, 1.0])
+    n = np.concatenate([[n0], (n0 + np.outer(rings, np.cos(az))).ravel()])
+    e = np.concatenate([[e0], (e0 + np.outer(rings, np.sin(az))).ravel()])
+    return float(np.max(world.ground_height(n, e)))
 
 
 def _body_extent(body) -> float:
