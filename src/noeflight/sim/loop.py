@@ -20,9 +20,10 @@ same world for the report); the sensor noise from an independent stream of the s
 
 Speed (``benchmarks/bench_loop.py`` prints where the time goes): per 0.1 s of fig6 flight
 the range image costs ~0.7-1.2 ms (Embree packets, 16384 rays: ``world.embree_packets``),
-the guidance cycle ~0.85 ms, two log rows ~0.24 ms (the clearance query, against the
-terrain mostly), ten autopilot + plant ticks ~0.14 ms. ``summary["timing_s"]`` holds the
-totals per stage (and ``setup``: world, trim, components). The sensor pipeline (scenario
+the guidance cycle ~0.85 ms, two log rows and the judge's clearance queries ~0.24 ms
+(against the terrain mostly; timed as "judge", and as "logging" only for a log row the
+judge skipped), ten autopilot + plant ticks ~0.14 ms. ``summary["timing_s"]`` holds the
+totals per stage (``STAGES``; ``setup``: world, trim, components). The sensor pipeline (scenario
 ``sim.sensor_pipeline``, on by default) casts each frame on a helper thread while the rest
 runs and fuses it one sensor period later: a named one-frame latency (0.1 s), deterministic.
 With the packet caster that helper is the caster's own thread, which never takes the GIL.
