@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                      "noeflight.units", "noeflight.rates", "noeflight.protocols")),
     # the parameter dataclasses the scenario fills from its tables (and the world reads)
     ("parameters", ("noeflight.sensing.params", "noeflight.control.params",
-                    "noeflight.guidance.params")),
+                    "noeflight.guidance.params", "noeflight.guidance.plugins")),
     ("scenario", ("noeflight.scenario",)),  # the TOML contract: schema, loading, variation
     ("vehicle", ("noeflight.vehicle",)),
     ("world", ("noeflight.world",)),  # built from a scenario, checked against the vehicle
@@ -41,9 +41,15 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("front", ("noeflight.cli", "noeflight.api", "noeflight")),
 )  # fmt: skip
 
-# Imports allowed against the order for now, each a known move under way (none today); the
-# test fails once one is gone, so that its line here is deleted with it.
-ALLOWED_UPWARD: set[tuple[str, str]] = set()
+# Imports allowed against the order, each with why; the test fails once one is gone, so
+# that its line here is deleted with it.
+ALLOWED_UPWARD = {
+    # FlightResult.plot() (docs/api.md): the result's own picture, drawn by viz when called
+    ("noeflight.sim.result", "noeflight.viz.params"): "FlightResult.plot",
+    ("noeflight.sim.result", "noeflight.viz.plots"): "FlightResult.plot",
+    ("noeflight.sim.result", "noeflight.viz.scene"): "FlightResult.plot",
+    ("noeflight.sim.result", "noeflight.viz.topview"): "FlightResult.plot",
+}
 # Cycles known and left for their owners (same rule: the test fails once one is gone).
 KNOWN_CYCLES = {
     # the plant asks the identification for its model, which drives a bare plant
@@ -209,10 +215,10 @@ def test_nothing_imported_from_a_layer_above(graph):
     bad = upward_imports(graph)
     lines = [
         f"{m} ({names[layer_of(m)]}) imports {t} ({names[layer_of(t)]})"
-        for m, t in sorted(bad - ALLOWED_UPWARD)
+        for m, t in sorted(bad - set(ALLOWED_UPWARD))
     ]
     assert lines == []
-    assert ALLOWED_UPWARD - bad == set(), "an allowed import is gone: delete it from ALLOWED_UPWARD"
+    assert set(ALLOWED_UPWARD) - bad == set(), "an allowed import is gone: delete it here"
 
 
 def test_the_graph_sees_the_imports_it_must(graph):

@@ -21,13 +21,12 @@ flight carries on automatically). With a pilot (the scenario's ``[pilot]`` table
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import math
 
 from noeflight.control.command import PathCommand
 from noeflight.control.params import AutopilotParams
 from noeflight.guidance.base import GuidanceOutput, _GuidanceBase
-from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams, PilotParams, is_law_path
+from noeflight.guidance.params import GuidanceParams, PilotParams
 from noeflight.guidance.path_selection import (
     PathSelector,
     Selection,
@@ -35,6 +34,7 @@ from noeflight.guidance.path_selection import (
     corridor_is_clear,
     select_path,
 )
+from noeflight.guidance.plugins import LawError, plugin_law
 from noeflight.guidance.range_map import compute_range_map
 from noeflight.guidance.safe_speed import safe_speed
 from noeflight.guidance.vfh import VfhGuidance
@@ -232,54 +232,6 @@ class ContourOnlyGuidance(_GuidanceBase):
             selection=sel,
             reference=ref,
         )
-
-
-class LawError(ValueError):
-    """A ``guidance.law`` import path that names no usable law (one line: what is wrong)."""
-
-
-def plugin_law(law: str) -> type:
-    """The class a user's law ``"package.module:ClassName"`` names, checked: the module
-    imports, the class is there, it has the methods of ``noeflight.protocols.GuidanceLaw``,
-    and its ``Params`` (when it declares one) is a frozen dataclass. Raises ``LawError``."""
-    if not is_law_path(law):
-        raise LawError(
-            f"must be one of {', '.join(map(repr, KNOWN_LAWS))} or an import path "
-            f"'package.module:ClassName' (got {law!r})"
-        )
-    module_name, _, class_name = law.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name is not None and (module_name + ".").startswith(exc.name + "."):
-            raise LawError(
-                f"cannot import {module_name!r} ({exc}): is its folder on PYTHONPATH?"
-            ) from None
-        raise LawError(f"importing {module_name!r} failed: {type(exc).__name__}: {exc}") from None
-    except Exception as exc:  # the user's module is broken: say how, in one line
-        why = str(exc).splitlines()[0] if str(exc) else ""
-        raise LawError(f"importing {module_name!r} failed: {type(exc).__name__}: {why}") from None
-    cls = getattr(module, class_name, None)
-    if cls is None:
-        raise LawError(f"module {module_name!r} has no {class_name!r}")
-    if not isinstance(cls, type) or not issubclass(cls, GuidanceLaw):
-        raise LawError(
-            f"{law!r} is not a guidance law: a class with reset() and "
-            "update(p_W, v_W, psi_rad, database) (noeflight.protocols.GuidanceLaw)"
-        )
-    own = getattr(cls, "Params", None)
-    frozen = getattr(getattr(own, "__dataclass_params__", None), "frozen", False)
-    if own is not None and not (isinstance(own, type) and dataclasses.is_dataclass(own) and frozen):
-        raise LawError(f"{law}.Params must be a frozen dataclass (@dataclass(frozen=True))")
-    return cls
-
-
-def law_params_class(law: str) -> type | None:
-    """The parameter dataclass of law ``law`` (the class's ``Params``), None for the built-in
-    laws (whose parameters are the [guidance] table) and for a class that declares none."""
-    if law in KNOWN_LAWS:
-        return None
-    return getattr(plugin_law(law), "Params", None)
 
 
 def make_guidance(

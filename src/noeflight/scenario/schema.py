@@ -50,8 +50,8 @@ from pydantic import (
 from pydantic_core import InitErrorDetails, PydanticCustomError, PydanticKnownError
 
 from noeflight.control.params import AutopilotParams
-from noeflight.guidance.guidance import LawError, law_params_class, plugin_law
 from noeflight.guidance.params import KNOWN_LAWS, PILOT_RESPONSES, GuidanceParams, PilotParams
+from noeflight.guidance.plugins import LawError, law_params_class, plugin_law
 from noeflight.rates import SimParams, rate_problem
 from noeflight.sensing.params import RAY_CASTERS, DatabaseParams, SensorParams
 from noeflight.units import ft_to_m, kt_to_mps
