@@ -1,6 +1,6 @@
 """The [[sensor]] suite: passive motion-stereo ranging, the steered laser, their fusion.
 
-Scenes are hand-placed triangles (``noeflight.sensing.testing``); the expected statistics come
+Scenes are hand-placed triangles (``tests/triangle_scenes.py``); the expected statistics come
 from the model's formulas worked by hand (docs/sensing.md, "Passive ranging"): the fraction of
 pixels with a feature, sigma_r = r^2 sigma_a / (b sin theta), no range without a baseline.
 """
@@ -26,7 +26,7 @@ from noeflight.sensing.params import (
 )
 from noeflight.sensing.passive import OTHER, TERRAIN, WIRE, PassiveRanger, world_classifier
 from noeflight.sensing.suite import SensorSuite
-from noeflight.sensing.testing import TriangleScene, box_triangles
+from triangle_scenes import TriangleScene, box_triangles
 
 L = 3000.0
 IDENTITY = np.eye(3)
