@@ -29,7 +29,7 @@ from noeflight.scenario.errors import ScenarioError
 _SET_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
 _KNOWN_KEYS = ("name", "description", "base", "files", "flights_per_case", "sweep", "set")
 DEFAULT_FLIGHTS_PER_CASE = 1  # a spec without flights_per_case flies each case once
-# Bounds (issue 10), checked before anything is planned: a campaign is flown on a few machines
+# Bounds, checked before anything is planned: a campaign is flown on a few machines
 # in hours to days (a flight takes seconds to a minute), and its plan and rows live in memory.
 MAX_FLIGHTS_PER_CASE = 10_000
 MAX_FLIGHTS = 100_000  # cases x flights_per_case

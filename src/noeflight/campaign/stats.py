@@ -84,7 +84,7 @@ class GroupStats:
     # cross-track distance, and the largest of any flight.
     cross_track_mean_m: float = math.nan
     cross_track_max_m: float = math.nan
-    # Flights with at least one near miss (summary near_misses > 0, issue 9).
+    # Flights with at least one near miss (summary near_misses > 0).
     near_miss: Rate = Rate(0, 0)
     # The scenario's gates, in the order first met (summary gates, sim/gates.py).
     gates: tuple[GateRate, ...] = ()

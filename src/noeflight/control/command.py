@@ -17,7 +17,7 @@ class PathCommand:
     ``heading_rad``: a commanded heading for hover-and-turn, or None to follow the ground track.
     ``tilt_max_rad``: a tighter limit on the angle of a_c from the vertical and on the bank and
     pitch commands than the autopilot's phi_max (the safety layer's NOE attitude limit near the
-    ground, issue 9), or None.
+    ground), or None.
     """
 
     end_ne: tuple[float, float]

@@ -1,4 +1,4 @@
-"""Compiled inner loops of the guidance cycle (issue 4, "Speed"): same results bit for bit.
+"""Compiled inner loops of the guidance cycle: same results bit for bit.
 
 Each kernel is the scalar form of a numpy expression or Python loop elsewhere in the guidance,
 with the same floating-point operations in the same order, so its result is identical to it:

@@ -142,7 +142,7 @@ def altitude_command(
     ``s_m``/``h_terrain_m`` from ``terrain_along_path`` (they may reach beyond the look-ahead;
     only ``s <= speed x lookahead_s`` is used). ``h_low_prev_cmd_m``: last cycle's command of
     the lowest point, ``dt_s`` the time since (for the descent-rate limit); None at the start.
-    ``near_clear_m`` (issue 9): the command also clears everything within this distance ahead,
+    ``near_clear_m``: the command also clears everything within this distance ahead,
     whatever the speed. At a hover (v = 0) Fig. 4b's slope is vertical and the profile would
     not climb for what stands ahead, while the safety layer lets the body move only towards
     what it is already above: in front of a wood it would wait for ever. Clearing the next

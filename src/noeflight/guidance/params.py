@@ -68,10 +68,10 @@ class GuidanceParams:
     # gives at 15 kt: ground the altitude profile cannot climb at nominal speed is an obstacle,
     # smooth hills (the "hills" terrain: slopes ~0.2) are not.
     obstacle_rise_window_m: float = 10.0
-    # Issue 9, "terrain is not an obstacle": a cell is an obstacle only when it also stands more
+    # "Terrain is not an obstacle": a cell is an obstacle only when it also stands more
     # than obstacle_rise_m above the prior terrain (range_map.py). False: the window test alone.
     obstacle_above_prior: bool = True
-    # Issue 9, "unknown is not free": cells never looked at are blocked in the range map from
+    # "Unknown is not free": cells never looked at are blocked in the range map from
     # unknown_blind_m on (range_map.py). 22 m: the sensor 4.5 m ahead of the centre of gravity
     # with a 30 deg half field of view spans the corridor half-width (6.7 + 3 m) from
     # 4.5 + 9.7 / tan(30 deg) = 21.3 m on (the corridor's edge there is 23.4 m from the centre
@@ -132,7 +132,7 @@ class GuidanceParams:
     stop_decel_mps2: float = 1.5
     stop_reaction_s: float = 1.0  # guidance cycle + the attitude response to begin braking
     stop_margin_m: float = 5.0  # along-track room kept free at the stop
-    # ---- Safety layer (issue 9; guidance/safety.py), applied to every law ----
+    # ---- Safety layer (guidance/safety.py), applied to every law ----
     safety_layer: bool = True
     # The commanded direction must lie within the sensor's half field of view less this, or the
     # nose is turned to it first (30 - 10 = 20 deg for the 60 deg sensor).
@@ -191,11 +191,11 @@ class GuidanceParams:
     # (a third of the 10 ft clearance) is left to that loop instead of slowing down.
     climb_response_s: float = 1.0
     climb_tolerance_m: float = 1.0
-    # Descent-limited speed (issue 9; safe_speed.descent_limited_speed): ground more than this
+    # Descent-limited speed (safe_speed.descent_limited_speed): ground more than this
     # below the body's required altitude slows the helicopter so that it can follow it down
     # at max_descent_rate_mps; never below descent_min_speed_mps (being high is not unsafe).
     # Clear first what stands within body radius + stop margin ahead (altitude_profile.py,
-    # near_clear_m; issue 9: without it a hover in front of a wood never climbs).
+    # near_clear_m: without it a hover in front of a wood never climbs).
     # Only below this speed (m/s): faster, Fig. 4b's look-ahead climbs in time by itself, and
     # clearing the whole footprint ahead at once would climb over every crown brushed in passing.
     clear_ahead_first: bool = True

@@ -379,7 +379,7 @@ def select_path(
     left = first_clear(rmap, cand_l, w)
     right = first_clear(rmap, cand_r, w)
     if left is None and right is None and params.unknown_fallback:
-        # Issue 9: paths through seen space are preferred; when the only clear paths cross
+        # Paths through seen space are preferred; when the only clear paths cross
         # space never looked at (a cold start: nothing but the first frame's cone is known),
         # the search takes them on the obstacles alone, and the safety layer turns the
         # helicopter into them only as fast as its sensor sees the way (guidance/safety.py).
@@ -416,7 +416,7 @@ def _obstacle_map(rmap: RangeMap) -> RangeMap | None:
 
 
 def _blocked_by_unknown_only(rmap: RangeMap, bearing: float, length: float, w: float) -> bool:
-    """The corridor is blocked, but only by cells never looked at (issue 9): the contour latch
+    """The corridor is blocked, but only by cells never looked at: the contour latch
     is for climbing over obstacles, so it does not hold then (the search looks again)."""
     if rmap.obstacle_m is None or rmap.unknown_m is None:
         return False

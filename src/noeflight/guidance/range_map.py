@@ -20,12 +20,12 @@ What "sufficiently large" means here (docs/guidance.md gives the argument at len
 - Relative to the flight altitude: not used. An obstacle is something to go *around* in NOE
   flight; whether the helicopter is momentarily higher (on a crest, or climbing over
   something) does not change that a tree in the next valley would have to be climbed.
-- Relative to the prior terrain (issue 9, "terrain is not an obstacle"): the cell must also
+- Relative to the prior terrain ("terrain is not an obstacle"): the cell must also
   stand more than ``obstacle_rise_m`` above the prior (the coarse bare-terrain map the cell was
   filled with, ``database.prior``). A steep hillside rises fast over the window but lies on the
   prior (within its interpolation error); a tree, a house or a wall stands above both. On
   steep wooded hills (slopes to 0.66) the window test alone called every bearing blocked.
-- Unknown is not free (issue 9): a cell that has never been looked at (no return, and no
+- Unknown is not free: a cell that has never been looked at (no return, and no
   ray or the body has passed over it: ``database.seen`` and ``database.ceiling``) is blocked
   at its range, ``unknown_m[k]``, from ``unknown_blind_m`` on. Nearer than that the sensor
   cannot have seen the sides of a corridor yet (the nose-mounted 60 deg field of view spans

@@ -75,7 +75,7 @@ def descent_limited_speed(
     response_s: float,
     tolerance_m: float,
 ) -> float:
-    """The mirror of ``climb_limited_speed`` for ground that falls away (issue 9: "descents
+    """The mirror of ``climb_limited_speed`` for ground that falls away ("descents
     follow the terrain down, within limits"): the largest v <= nominal such that, for every
     point ahead at distance s lying dh = h_now - h_required > tolerance below, the maximum
     descent rate after the response time brings the body down by the time it gets there:

@@ -1,4 +1,4 @@
-"""The safety layer (issue 9): every guidance law's command goes through it.
+"""The safety layer: every guidance law's command goes through it.
 
 DESIGN.md's block between the guidance and the autopilot: "known-free room along the velocity,
 nose within the field of view, speed and heading clipped so it can always stop in seen space".

@@ -1,4 +1,4 @@
-"""Generated scenario families for the safety battery of issue 9.
+"""Generated scenario families for the safety battery.
 
 Each generator returns a list of :class:`Scene`: a short unique name that says what the
 scene is, its family, the validated :class:`Scenario` (built as a dict and loaded with the

@@ -13,7 +13,7 @@ Format (Sec. III.C)
 - ``seen[i, j]``: True once a sensor return has landed in the cell.
 - ``prior[i, j]``: the prior's value at the cell centre when the cell entered the window (the
   coarse map's bare terrain; the guidance tells terrain from obstacles by the rise above it).
-- ``ceiling[i, j]`` (issue 9, "unknown is not free"): for a cell without a return, the lowest
+- ``ceiling[i, j]`` ("unknown is not free"): for a cell without a return, the lowest
   height at which a sensor ray has passed over it (free-space carving: nothing in the cell rises
   above a ray that crossed it without a return; the database's 2 m cell is the resolution) or
   at which the helicopter's own body passed over it (``occupy``); ``inf`` when neither has

@@ -49,7 +49,7 @@ class DatabaseParams:
     # values. False: the literal max rule against the prior too (a prior that overestimates a
     # valley is then never corrected). See database.py, "Fusion".
     sensor_replaces_prior: bool = True
-    # Free-space carving (database.py, "Carving"; issue 9): each return's ray is followed back
+    # Free-space carving (database.py, "Carving"): each return's ray is followed back
     # this far (horizontal metres) towards the sensor. 40 m covers the gaps between image rows
     # on flat ground out to ~60 m at 10 ft (rows 0.47 deg apart land 4 m apart at 50 m) and the
     # ground under the field of view's lower edge (~6 m ahead of the nose). 0 turns it off.

@@ -1,4 +1,4 @@
-"""What summary.json says of the flight, gathered at every plant tick (issue 10).
+"""What summary.json says of the flight, gathered at every plant tick.
 
 The log's rows are a sampling of the flight (``sim.log_rate_hz``, 20 Hz by default, as low
 as 0.1 Hz); the summary's figures are not taken from them. ``gather_tick`` is called once per

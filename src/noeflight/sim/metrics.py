@@ -69,7 +69,7 @@ def summarise(
     }
 
 
-# Stick activity (issue 10: the limit cycle of fig7's avoidance turns). A stick is at a
+# Stick activity (the limit cycle of fig7's avoidance turns). A stick is at a
 # travel limit within STICK_AT_LIMIT_FRAC of its travel of it; a *flip* is a move from one
 # travel limit to the other within STICK_FLIP_WINDOW_S (a pilot never does that in a turn).
 STICK_AT_LIMIT_FRAC = 0.02

@@ -52,7 +52,7 @@ NUMERIC_COLUMNS = (
     "h_cmd_m",  # commanded altitude (-r_zd)
     "speed_cmd_mps",  # V_d after the safe-speed limit
     "safe_speed_mps",
-    "room_m",  # the safety layer's known-free room along the commanded direction (issue 9)
+    "room_m",  # the safety layer's known-free room along the commanded direction
     "room_velocity_m",  # ... along the velocity (NaN at a hover)
     "tilt_max_deg",  # the safety layer's NOE attitude limit
     "nose_turn",  # 1 when the safety layer turned the nose to the commanded direction

@@ -1,5 +1,5 @@
 """The helicopter's body for clearance and collision: the main-rotor disc, the fuselage capsule
-(nose to tail boom), the tail-rotor disc and the two skid tubes (issue 9, "the whole body
+(nose to tail boom), the tail-rotor disc and the two skid tubes ("the whole body
 clears": the tail rotor and the skids were missing).
 
 All positions are in B (forward-right-down, metres from the centre of gravity). The world

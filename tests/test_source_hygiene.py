@@ -1,0 +1,27 @@
+"""The package's comments and docstrings explain the code, not its tracker history: no
+"issue N" (the commit log keeps which change came from where). A project other than ours
+may be named with its own tracker (``JSBSim issue 1322``)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parent.parent / "src" / "noeflight"
+TRACKER = re.compile(r"(?<!JSBSim )\bissues? (?:#)?\d+", re.IGNORECASE)
+
+
+def test_no_tracker_numbers_in_the_package():
+    found = [
+        f"{p.relative_to(SRC)}:{n}: {line.strip()}"
+        for p in sorted(SRC.rglob("*.py"))
+        for n, line in enumerate(p.read_text().splitlines(), 1)
+        if TRACKER.search(line)
+    ]
+    assert found == []
+
+
+def test_the_pattern_sees_a_tracker_number():
+    assert TRACKER.search("# the safety layer (issue 9)")
+    assert TRACKER.search("Issue 12: gates")
+    assert not TRACKER.search("rotor rpm collapses, JSBSim issue 1322")
