@@ -81,7 +81,9 @@ def _hover_turn_rate(rows: list[dict]) -> Rate:
 def folder_section(folder: Path, out_dir: Path) -> list[str]:
     rows = pq.read_table(folder / RESULTS_FILE).to_pylist()
     name = folder.name
-    lines = [f"## {name}", "", f"`{folder}`: {len(rows)} flights.", ""]
+    flown = folder / FLOWN_AT_FILE
+    at = f" Flown at commit `{flown.read_text().strip()}`." if flown.is_file() else ""
+    lines = [f"## {name}", "", f"`{folder}`: {len(rows)} flights.{at}", ""]
     lines += [
         "| case | flights | reached | collided (upper 95 %) | near miss | contour | hover-turn | "
         "min clearance m, median / 5 % | mean AGL m | flight time s | path / route | "
@@ -112,6 +114,9 @@ def folder_section(folder: Path, out_dir: Path) -> list[str]:
     return [*lines, ""]
 
 
+# A folder may name the commit its flights were flown at (one line; written by whoever ran
+# the campaign, e.g. `git rev-parse --short HEAD > DIR/flown_at.txt`).
+FLOWN_AT_FILE = "flown_at.txt"
 DENSITY_KEY = "region[0].density_per_ha"
 SPEED_KEY = "flight.speed_kt"
 LAW_KEY = "guidance.law"
@@ -181,10 +186,17 @@ def grid_section(name: str, rows: list[dict], out_dir: Path) -> list[str]:
                 for row in reached
             ]
         )
-        fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.4), constrained_layout=True)
+        hit = _grid(
+            sub,
+            densities,
+            speeds,
+            lambda c: 100.0 * float(np.mean([r["outcome"] == "collided" for r in c])),
+        )
+        fig, axes = plt.subplots(1, 3, figsize=(13.0, 3.4), constrained_layout=True)
         for ax, grid, label, cmap, lim in (
             (axes[0], 100.0 * succ, "reached %", "RdYlGn", (0.0, 100.0)),
-            (axes[1], agl, "mean height above ground (m)", "viridis", (None, None)),
+            (axes[1], hit, "collided %", "Reds", (0.0, 100.0)),
+            (axes[2], agl, "mean height above ground (m)", "viridis", (None, None)),
         ):
             im = ax.imshow(grid, cmap=cmap, vmin=lim[0], vmax=lim[1], aspect="auto")
             ax.set_xticks(range(len(speeds)), [f"{v:g}" for v in speeds])
