@@ -11,6 +11,7 @@ from noeflight.guidance.guidance import (
     GuidanceOutput,
     make_guidance,
 )
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams
 
 __all__ = [
@@ -20,5 +21,6 @@ __all__ = [
     "Guidance",
     "GuidanceOutput",
     "GuidanceParams",
+    "Mode",
     "make_guidance",
 ]

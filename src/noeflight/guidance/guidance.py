@@ -34,6 +34,7 @@ from noeflight.guidance.altitude_profile import (
     altitude_command,
     terrain_along_path,
 )
+from noeflight.guidance.modes import TURN_MODES, Mode
 from noeflight.guidance.params import KNOWN_LAWS, GuidanceParams, PilotParams, is_law_path
 from noeflight.guidance.path_selection import (
     PathSelector,
@@ -48,22 +49,14 @@ from noeflight.guidance.safe_speed import climb_limited_speed, descent_limited_s
 from noeflight.protocols import GuidanceLaw, LawSetup
 from noeflight.vehicle.geometry import BodyShape
 
-EVENT_KINDS = (
-    "direct",
-    "turn_left",
-    "turn_right",
-    "hover_turn",
-    "contour",
-    "pilot_alert",
-    "pilot_response",
-    "pilot_timeout",
-)
+# The guidance's event kinds: one per mode (a change of mode) and the pilot's.
+EVENT_KINDS = (*Mode, "pilot_alert", "pilot_response", "pilot_timeout")
 
 
 @dataclass(frozen=True)
 class GuidanceOutput:
     command: PathCommand
-    mode: str  # "direct" | "turn_left" | "turn_right" | "hover_turn" | "contour"
+    mode: Mode
     reference_ne: tuple[float, float]
     path_end_ne: tuple[float, float]
     safe_speed_mps: float  # the speed limit in force (V_d = min(nominal, this))
@@ -114,7 +107,7 @@ class _GuidanceBase:
     def reset(self) -> None:
         self._progress_m = 0.0
         self._h_low_prev: float | None = None
-        self._mode: str | None = None
+        self._mode: Mode | None = None
 
     # ---- shared pieces ----
     def _prepared_route(self) -> PreparedRoute:
@@ -216,11 +209,11 @@ class _GuidanceBase:
         self._h_low_prev = alt.h_low_cmd_m
         return v_d, alt
 
-    def _mode_events(self, mode: str, detail: str) -> tuple[tuple[str, str], ...]:
+    def _mode_events(self, mode: Mode, detail: str) -> tuple[tuple[str, str], ...]:
         events: list[tuple[str, str]] = []
         if mode != self._mode:
             events.append((mode, detail))
-            if mode == "hover_turn":
+            if mode == Mode.HOVER_TURN:
                 events.append(("pilot_alert", "no clear path: hover-and-turn " + detail))
         self._mode = mode
         return tuple(events)
@@ -272,21 +265,21 @@ class PilotGate:
         the helicopter is (a gated switch hovers there); ``search()``: the declined search
         with the widened sector (a ``Selection``)."""
         self._t += self.dt_s
-        if sel.mode == "direct":
+        if sel.mode == Mode.DIRECT:
             self.alert_t, self.answer = None, None
             return sel, ()
-        if sel.mode == "hover_turn" and self.alert_t is None:
+        if sel.mode == Mode.HOVER_TURN and self.alert_t is None:
             self.alert_t = self._t
-        if sel.mode == "contour" and self.alert_t is None:
+        if sel.mode == Mode.CONTOUR and self.alert_t is None:
             self.alert_t = self._t  # no hover-turn came first: this hover is the alert
         events = self._poll()
-        if sel.mode != "contour" or self.answer in ("approve", "timeout"):
+        if sel.mode != Mode.CONTOUR or self.answer in ("approve", "timeout"):
             return sel, events
         if self.answer == "decline":
             wide = search()
-            if wide.mode in ("turn_left", "turn_right"):
+            if wide.mode in TURN_MODES:
                 return wide, events
-        return Selection("hover_turn", (float(p_ne[0]), float(p_ne[1])), sel.bearing_rad), events
+        return Selection(Mode.HOVER_TURN, (float(p_ne[0]), float(p_ne[1])), sel.bearing_rad), events
 
 
 class Guidance(_GuidanceBase):
@@ -331,9 +324,9 @@ class Guidance(_GuidanceBase):
             sel, pilot_events = self._pilot.gate(sel, p_ne, search)
         w = self.half_width_m + P.safety_margin_m
         # Safe speed (Sec. II.B): the room ahead along the path, beyond its end.
-        if sel.mode == "hover_turn":
+        if sel.mode == Mode.HOVER_TURN:
             limit = 0.0
-        elif sel.mode == "contour":
+        elif sel.mode == Mode.CONTOUR:
             limit = self.speed_mps  # climbing over: the climb-limited speed governs
         else:
             room = corridor_free_length(rmap, sel.bearing_rad, w)
@@ -342,9 +335,9 @@ class Guidance(_GuidanceBase):
             )
         # 4. Altitude profile (Fig. 4) along the selected path (hover-turn: along the ground
         # track, where the helicopter still goes while it stops).
-        bearing = chi if sel.mode == "hover_turn" else sel.bearing_rad
+        bearing = chi if sel.mode == Mode.HOVER_TURN else sel.bearing_rad
         v_d, alt = self._profile(database, p_ne, h_cg, bearing, limit, speed_h)
-        if sel.mode == "hover_turn":
+        if sel.mode == Mode.HOVER_TURN:
             v_d = 0.0
             cmd = PathCommand(p_ne, 0.0, 0.0, alt.r_zd_m, heading_rad=sel.bearing_rad)
         else:
@@ -378,8 +371,8 @@ class Guidance(_GuidanceBase):
 
 class ContourOnlyGuidance(_GuidanceBase):
     """Law "contour-only": straight to the reference point on the route, no lateral avoidance;
-    the altitude profile climbs over everything. Mode "direct" while the straight corridor is
-    clear, "contour" while an obstacle is on it (it is being climbed over)."""
+    the altitude profile climbs over everything. ``Mode.DIRECT`` while the straight corridor is
+    clear, ``Mode.CONTOUR`` while an obstacle is on it (it is being climbed over)."""
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         P = self.params
@@ -388,7 +381,7 @@ class ContourOnlyGuidance(_GuidanceBase):
         bearing = psi_rad if bearing is None else bearing
         rmap = compute_range_map(database, p_ne, psi_rad, P)
         clear = corridor_is_clear(rmap, bearing, dist, self.half_width_m + P.safety_margin_m)
-        mode = "direct" if clear else "contour"
+        mode = Mode.DIRECT if clear else Mode.CONTOUR
         v_d, alt = self._profile(database, p_ne, h_cg, bearing, self.speed_mps, speed_h)
         cmd = PathCommand(ref.point_ne, v_d, alt.gamma_rad, alt.r_zd_m)
         sel = Selection(mode, ref.point_ne, bearing)

@@ -2,16 +2,16 @@
 
 Each guidance cycle (Fig. 3, top to bottom):
 1. "The guidance begins by checking for a clear path directly to the reference point. If the
-   path exists, it would be selected."                                     -> mode "direct"
+   path exists, it would be selected."                                     -> ``Mode.DIRECT``
 2. "If the path to the reference point is blocked, the guidance starts searching first to the
    left for a clear path to some turning point ... followed by a similar search for a clear
    path to the right", within "some maximum deviation from the reference point bearing".
 3. Neither: "the guidance commands a hover-and-turn maneuver toward the reference point
-   bearing"                                                                -> "hover_turn"
+   bearing"                                                                -> ``HOVER_TURN``
    "If there is still no clear path when the vehicle is pointing directly at the reference
    point, it simply commands a path directly to the reference point" (contour flight, the
-   altitude profile climbs over)                                           -> "contour"
-4. One path: "that path is selected".                          -> "turn_left" / "turn_right"
+   altitude profile climbs over)                                           -> ``CONTOUR``
+4. One path: "that path is selected".                          -> ``TURN_LEFT`` / ``TURN_RIGHT``
 5. Both: the one whose turning point "coincides with the path selected in the previous
    guidance cycle"; otherwise, if "the current ground-track angle ... falls in between the two
    paths", the one "with less deviation from the reference point bearing"; otherwise the one
@@ -57,10 +57,10 @@ import numpy as np
 
 from noeflight.frames import wrap_pi
 from noeflight.guidance import _kernels
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.range_map import RangeMap
 
-MODES = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
 _TINY_M = 1e-6  # a reference point closer than this is reached: the direct path is trivial
 # cos(delta) above which an azimuth counts as ahead of the path: exactly abeam (cos = 6e-17 in
 # floating point at 90 deg) is not ahead.
@@ -83,7 +83,7 @@ class TurningPath:
 class Selection:
     """The 2D path selected this cycle."""
 
-    mode: str  # one of MODES
+    mode: Mode
     end_ne: tuple[float, float]  # end of the 2D path segment (the hover point in hover_turn)
     bearing_rad: float  # of the path (the reference bearing in hover_turn and contour)
     edge_ne: tuple[float, float] | None = None  # obstacle edge passed (turn modes)
@@ -357,7 +357,7 @@ def select_path(
     ref_bearing = math.atan2(d[1], d[0]) if dist > _TINY_M else psi_rad
     # Fig. 3: clear path directly to the reference point?
     if dist <= _TINY_M or corridor_is_clear(rmap, ref_bearing, dist, w):
-        return Selection("direct", ref, ref_bearing)
+        return Selection(Mode.DIRECT, ref, ref_bearing)
     # Contour flight, once switched to, lasts until the direct path is clear again: "The
     # guidance was designed to prefer contour flight in difficult spots over tenacious search
     # for open paths as in the maze problem." (Searching on while climbing over a wood found
@@ -365,10 +365,10 @@ def select_path(
     if (
         params.contour_latch
         and previous is not None
-        and previous.mode == "contour"
+        and previous.mode == Mode.CONTOUR
         and not _blocked_by_unknown_only(rmap, ref_bearing, dist, w)
     ):
-        return Selection("contour", ref, ref_bearing)
+        return Selection(Mode.CONTOUR, ref, ref_bearing)
     # Fig. 3: search left, then right, for a clear path to a turning point.
     # Paths are built to pass edges with a little more than the clear-path half-width
     # (turning_point_margin_m), and accepted with the clear-path half-width: a path followed
@@ -392,18 +392,18 @@ def select_path(
         pointing = abs(wrap_pi(psi_rad - ref_bearing)) <= math.radians(
             params.hover_turn_tolerance_deg
         )
-        already_turning = previous is not None and previous.mode == "hover_turn"
+        already_turning = previous is not None and previous.mode == Mode.HOVER_TURN
         if pointing or not (hover_turn_allowed or already_turning):
             # Fig. 3: no clear path when pointing at the reference point: straight to it
             # (the altitude profile turns this into contour flight).
-            return Selection("contour", ref, ref_bearing)
+            return Selection(Mode.CONTOUR, ref, ref_bearing)
         # Fig. 3: hover and turn toward the reference point bearing.
-        return Selection("hover_turn", (float(p[0]), float(p[1])), ref_bearing)
+        return Selection(Mode.HOVER_TURN, (float(p[0]), float(p[1])), ref_bearing)
     if left is None or right is None:
         chosen = left if left is not None else right  # Fig. 3: one path: take it
     else:
         chosen = _tie_break(left, right, previous, ground_track_rad, ref_bearing, params)
-    mode = "turn_left" if chosen is left else "turn_right"
+    mode = Mode.TURN_LEFT if chosen is left else Mode.TURN_RIGHT
     return Selection(mode, chosen.end_ne, chosen.bearing_rad, chosen.edge_ne, left, right)
 
 
@@ -482,9 +482,11 @@ class PathSelector:
             self.params,
             hover_turn_allowed=self.hover_turns < self.params.max_hover_turns,
         )
-        if sel.mode == "direct":
+        if sel.mode == Mode.DIRECT:
             self.hover_turns = 0
-        elif sel.mode == "hover_turn" and (self.previous is None or self.previous.mode != sel.mode):
+        elif sel.mode == Mode.HOVER_TURN and (
+            self.previous is None or self.previous.mode != sel.mode
+        ):
             self.hover_turns += 1
         self.previous = sel
         return sel

@@ -51,6 +51,7 @@ from noeflight.control.command import PathCommand
 from noeflight.control.params import AutopilotParams
 from noeflight.frames import wrap_pi
 from noeflight.guidance.guidance import GuidanceOutput, _GuidanceBase
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.path_selection import Selection, corridor_free_length
 from noeflight.guidance.range_map import compute_range_map
@@ -261,7 +262,7 @@ def choose(
 @dataclass(frozen=True)
 class VfhDecision:
     direction_rad: float | None  # selected bearing, None when every direction is blocked
-    mode: str  # "direct" | "turn_left" | "turn_right" | "contour"
+    mode: Mode  # DIRECT, TURN_LEFT, TURN_RIGHT or CONTOUR (no hover-turn)
     primary: np.ndarray  # H^p (K,)
     blocked: np.ndarray  # binary histogram (K,), True = blocked
     masked: np.ndarray  # masked histogram (K,)
@@ -296,11 +297,14 @@ class VfhPlus:
             candidates(masked, target_rad, vp), target_rad, track_rad, self.previous_rad, vp
         )
         if direction is None:
-            mode = "contour"
+            mode = Mode.CONTOUR
         else:
             dev = wrap_pi(direction - target_rad)
             half = 0.5 * math.radians(vp.sector_deg)
-            mode = "direct" if abs(dev) <= half else ("turn_left" if dev < 0 else "turn_right")
+            if abs(dev) <= half:
+                mode = Mode.DIRECT
+            else:
+                mode = Mode.TURN_LEFT if dev < 0 else Mode.TURN_RIGHT
             self.previous_rad = direction
         return VfhDecision(direction, mode, H, self.binary.copy(), masked, (left, right))
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from noeflight.control.command import PathCommand
 from noeflight.guidance.guidance import GuidanceOutput, _GuidanceBase
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.path_selection import Selection
 from noeflight.guidance.reference_point import ReferencePoint
 from noeflight.gym.params import NoeEnvParams
@@ -93,11 +94,11 @@ class CommandLaw(_GuidanceBase):
         bearing = situ.reference_bearing_rad + c.bearing_rad
         hover = c.speed_mps <= E.hover_speed_mps
         if hover:
-            mode = "hover_turn"
+            mode = Mode.HOVER_TURN
         elif abs(c.bearing_rad) <= math.radians(E.direct_tolerance_deg):
-            mode = "direct"
+            mode = Mode.DIRECT
         else:
-            mode = "turn_right" if c.bearing_rad > 0.0 else "turn_left"
+            mode = Mode.TURN_RIGHT if c.bearing_rad > 0.0 else Mode.TURN_LEFT
         # the profile along the ground track while holding still (where it still goes)
         along = situ.chi_rad if hover else bearing
         v_d, alt = self._profile(

@@ -73,7 +73,7 @@ class NoeEnvParams:
     # The segment commanded ends at the reference point's distance along the bearing, at
     # least this far (m): Eq. (1) needs a direction.
     min_segment_m: float = 5.0
-    # |bearing| up to this is reported as mode "direct", beyond as turn_left / turn_right.
+    # |bearing| up to this is reported as Mode.DIRECT, beyond as TURN_LEFT / TURN_RIGHT.
     direct_tolerance_deg: float = 1.0
     # ---- the observation's bounds (values are clipped into them) ----
     distance_bound_m: float = 2000.0  # reference distance, cross-track, route remaining

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from noeflight.guidance.modes import Mode
 from noeflight.scenario.families import Scene
 from noeflight.sim import loop as _loop
 from noeflight.sim.result import FlightResult
@@ -62,7 +63,7 @@ def evaluate(scene: Scene, result: FlightResult) -> dict:
         "contour_frac": float(s["contour_frac"]),
         "mean_agl_m": float(s["mean_agl_m"]),
         "mean_skid_agl_m": float(s["mean_skid_agl_m"]),
-        "hover_turns": int(s["counts"].get("hover_turn", 0)),
+        "hover_turns": int(s["counts"].get(Mode.HOVER_TURN, 0)),
         "start_speed_kt": float(scene.start_speed_kt),
         "nominal_speed_kt": float(scene.nominal_speed_kt),
         "wall_time_s": float(s["wall_time_s"]),

@@ -43,6 +43,7 @@ from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.reference_point import PreparedRoute
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.rates import RateSchedule
@@ -373,7 +374,7 @@ class _FlightLoop:
         x = heli.x
         gather_tick(stats, x, no_accel, tr.kind, tr.fp, tr.waves, tr.grid,
                     skid, route_w, s_cum, window)  # fmt: skip
-        mode_ticks: dict[str, int] = {}
+        mode_ticks: dict[Mode, int] = {}
         n_ticks = int(math.ceil(s.max_time_s * sched.base_hz))
         log_period = sched.periods["log"]
         judge_period = sched.periods["judge"]
@@ -629,7 +630,7 @@ class _FlightLoop:
             clear,
         ]
         if gout is None:
-            rec.append_values("direct", self._idx_state, row)
+            rec.append_values(Mode.DIRECT, self._idx_state, row)
             return
         ref_n, ref_e = gout.reference_ne
         end_n, end_e = gout.path_end_ne

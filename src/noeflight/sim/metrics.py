@@ -7,6 +7,7 @@ from collections import Counter
 
 import numpy as np
 
+from noeflight.guidance.modes import Mode
 from noeflight.sim.flight_stats import FlightStats
 
 
@@ -27,7 +28,7 @@ def summarise(
     scenario: str,
     outcome: str,
     stats: FlightStats,
-    mode_time_s: dict[str, float],
+    mode_time_s: dict[Mode, float],
     route_length_m: float,
     events: list,
     min_clearance_m: float,
@@ -62,7 +63,7 @@ def summarise(
         "max_accel_mps2": stats.max_accel_mps2,
         "rms_jerk_mps3": stats.rms_jerk_mps3,
         "mode_time_s": {k: round(v, 6) for k, v in sorted(mode_time_s.items())},
-        "contour_frac": mode_time_s.get("contour", 0.0) / flown if flown > 0.0 else 0.0,
+        "contour_frac": mode_time_s.get(Mode.CONTOUR, 0.0) / flown if flown > 0.0 else 0.0,
         "events": [ev.to_dict() for ev in events],
         "counts": dict(sorted(kinds.items())),
         "wall_time_s": float(wall_time_s),

@@ -7,28 +7,29 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-# Colours of the guidance decisions (the event kinds of docs/spec/cli.md), used alike by
-# the top view's markers, the decision timeline and the report.
+from noeflight.guidance.modes import Mode
+
+# Colours of the guidance decisions (the modes, Fig. 3's branches) and of the notices among
+# the event kinds of docs/spec/cli.md, used alike by the top view's markers, the decision
+# timeline and the report. The guidance decisions proper are the members of ``Mode`` (the
+# top view, the timeline's rows and the 3D view mark those; a pilot_alert always comes with
+# a hover-turn, and database shifts are bookkeeping).
 DECISION_COLOURS = {
-    "direct": "#1f77b4",
-    "turn_left": "#2ca02c",
-    "turn_right": "#d62728",
-    "hover_turn": "#9467bd",
-    "contour": "#ff7f0e",
+    Mode.DIRECT: "#1f77b4",
+    Mode.TURN_LEFT: "#2ca02c",
+    Mode.TURN_RIGHT: "#d62728",
+    Mode.HOVER_TURN: "#9467bd",
+    Mode.CONTOUR: "#ff7f0e",
     "pilot_alert": "#e377c2",
     "database_shift": "#7f7f7f",
 }
 # Matplotlib marker of each decision kind in the top view (Figs. 6-9 have none; ours).
-# The guidance decisions marked on the top view (Figs. 6-9): a pilot_alert always comes with a
-# hover_turn, and database shifts are bookkeeping, so neither clutters the map.
-TOPVIEW_DECISIONS = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
-
 DECISION_MARKERS = {
-    "direct": "o",
-    "turn_left": "<",
-    "turn_right": ">",
-    "hover_turn": "s",
-    "contour": "^",
+    Mode.DIRECT: "o",
+    Mode.TURN_LEFT: "<",
+    Mode.TURN_RIGHT: ">",
+    Mode.HOVER_TURN: "s",
+    Mode.CONTOUR: "^",
     "pilot_alert": "X",
     "database_shift": "d",
 }
@@ -36,8 +37,6 @@ DECISION_MARKERS = {
 PLOT_NAMES = ("altitude", "speed", "attitude", "acceleration", "sticks", "decisions")
 # The 3D view's element id in report.html (view3d.figure_3d draws it).
 VIEW3D_DIV_ID = "noe-3d"
-# The guidance decisions proper (the others are notices shown on the timeline as ticks).
-DECISION_KINDS = ("direct", "turn_left", "turn_right", "hover_turn", "contour")
 
 
 @dataclass(frozen=True)

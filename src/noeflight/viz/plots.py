@@ -14,9 +14,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from noeflight.guidance.modes import Mode  # noqa: E402
 from noeflight.units import KT_TO_MPS, RAD_TO_DEG  # noqa: E402
 
-from .params import DECISION_COLOURS, DECISION_KINDS, PLOT_NAMES, VizParams  # noqa: E402
+from .params import DECISION_COLOURS, PLOT_NAMES, VizParams  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .track import cumulative_distance, mode_segments  # noqa: E402
 
@@ -163,7 +164,7 @@ def plot_decisions(result, scene: Scene, params: VizParams):
     t = _col(result, "t_s")
     modes = result.log.column("mode").to_pylist()
     segs = mode_segments(t, modes)
-    kinds = list(DECISION_KINDS) + sorted({m for m, _, _ in segs} - set(DECISION_KINDS))
+    kinds = list(Mode) + sorted({m for m, _, _ in segs} - set(Mode))
     notices = sorted({ev.kind for ev in result.events} - set(kinds))
     rows = kinds + notices
     fig, (ax,) = _figure(params, height_scale=max(0.8, 0.15 * len(rows) + 0.3))

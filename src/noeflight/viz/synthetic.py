@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
+from noeflight.guidance.modes import Mode
 from noeflight.sim.recorder import NUMERIC_COLUMNS
 from noeflight.sim.result import Event, FlightResult, Snapshot
 from noeflight.units import FT_TO_M, KT_TO_MPS, RAD_TO_DEG
@@ -144,15 +145,17 @@ def synthetic_result(
         cross_track_m=np.abs(east),
     )
     # Decisions: direct, then turn right round the first tree, then direct again.
-    modes = np.array(["direct"] * t.size, dtype=object)
-    events = [Event(0.0, "direct", "clear path to the reference point")]
+    modes = np.array([Mode.DIRECT] * t.size, dtype=object)
+    events = [Event(0.0, Mode.DIRECT, "clear path to the reference point")]
     if trees:
         t_turn = (trees[0][0] - SWERVE_HALF_LENGTH_M) / v
         t_back = (trees[0][0] + 0.5 * SWERVE_HALF_LENGTH_M) / v
-        modes[(t >= t_turn) & (t < t_back)] = "turn_right"
+        modes[(t >= t_turn) & (t < t_back)] = Mode.TURN_RIGHT
         events += [
-            Event(round(t_turn, 3), "turn_right", "reference point blocked; right turning point"),
-            Event(round(t_back, 3), "direct", "clear path to the reference point"),
+            Event(
+                round(t_turn, 3), Mode.TURN_RIGHT, "reference point blocked; right turning point"
+            ),
+            Event(round(t_back, 3), Mode.DIRECT, "clear path to the reference point"),
         ]
     events.append(Event(round(0.5 * duration, 3), "database_shift", "north by 100 m"))
     events.sort(key=lambda ev: ev.t)

@@ -23,12 +23,9 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E402
 
-from .params import (  # noqa: E402
-    DECISION_COLOURS,
-    DECISION_MARKERS,
-    TOPVIEW_DECISIONS,
-    VizParams,
-)
+from noeflight.guidance.modes import Mode  # noqa: E402
+
+from .params import DECISION_COLOURS, DECISION_MARKERS, VizParams  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .track import grid_axis, interp_at, map_bounds  # noqa: E402
 
@@ -240,7 +237,7 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None, ax=None)
         handles.append(Line2D([], [], ls="--", color=WIRE_COLOUR, label="wire"))
     if ok.any():
         tt = t[ok]
-        for kind in TOPVIEW_DECISIONS:
+        for kind in Mode:
             ts = [ev.t for ev in result.events if ev.kind == kind]
             if not ts:
                 continue

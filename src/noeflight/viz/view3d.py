@@ -19,9 +19,10 @@ import math
 import numpy as np
 import plotly.graph_objects as go
 
+from noeflight.guidance.modes import Mode
 from noeflight.units import DEG_TO_RAD
 
-from .params import DECISION_COLOURS, DECISION_KINDS, VIEW3D_DIV_ID, VizParams
+from .params import DECISION_COLOURS, VIEW3D_DIV_ID, VizParams
 from .scene import Mesh, Scene
 from .topview import terrain_grid
 from .track import interp_at, map_bounds
@@ -278,7 +279,7 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
             hovertemplate=TRACK_HOVER,
         )
     )
-    for kind in DECISION_KINDS:
+    for kind in Mode:
         ts = [ev.t for ev in result.events if ev.kind == kind]
         if not ts or t.size == 0:
             continue
