@@ -5,15 +5,18 @@ as JSBSim's ``aircraft/ah1s`` model has it, with the stability and control deriv
 docs/reference/helicopter-data.md ("the data sheet") lists for it. Every number below
 names its source or the reason it was chosen.
 
-``pack(params)`` turns the frozen dataclass into one flat float64 array (indices ``P_*``)
-that the numba-compiled plant reads; it is built once per parameter set.
+``pack(params)`` turns the frozen dataclass into one flat float64 array that the
+numba-compiled plant reads; it is built once per parameter set. Its layout is one ordered list,
+``PACKED_LAYOUT``, from which the indices ``P_*`` are made.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -253,58 +256,156 @@ VEHICLE_MODELS = {"generic": generic_helicopter, "jsbsim": generic_helicopter}
 # ---------------------------------------------------------------------------------------------
 # The packed parameter array read by the compiled plant
 # ---------------------------------------------------------------------------------------------
-P_MASS = 0
-P_G = 1
-P_RHO = 2
-P_I = 3  # 9 entries: the inertia tensor, row-major
-P_IINV = 12  # 9 entries: its inverse
-P_TAU_T = 21
-P_TAU_F = 22
-P_COLL_GAIN = 23
-P_COLL_BIAS = 24
-P_LONG_GAIN = 25
-P_LAT_GAIN = 26
-P_PED_GAIN = 27
-P_TR_BIAS = 28
-P_ACT_TAU = 29  # 4
-P_ACT_MIN = 33  # 4
-P_ACT_MAX = 37  # 4
-P_Z_COLL = 41
-P_Y_TR = 42
-P_L_LAT = 43
-P_L_TR = 44
-P_L_COLL = 45
-P_M_LONG = 46
-P_M_COLL = 47
-P_M_TR = 48
-P_N_COLL = 49
-P_N_TR = 50
-P_N_LAT = 51
-P_TH0_REF = 52
-P_THTR_REF = 53
-P_TH0_ZERO = 54
-P_FX = 55
-P_FY = 56
-P_FZ = 57
-P_SCAS_ON = 58
-P_SCAS_PITCH_ATT = 59
-P_SCAS_PITCH_RATE = 60
-P_SCAS_ROLL_ATT = 61
-P_SCAS_ROLL_RATE = 62
-P_SCAS_YAW_RATE = 63
-P_SCAS_AUTH = 64
-P_SCAS_PHI_REF = 65
-P_SCAS_THETA_REF = 66
-P_ZU_FADE = 67
-P_X0 = 68
-P_Y0 = 69
-P_NSPD = 70  # number of table speeds n
-P_TABLE = 71  # n speeds (m/s), then for each DERIVATIVE_NAMES row its n values
+def _inverse_inertia(p: HelicopterParams) -> np.ndarray:
+    return np.linalg.inv(p.inertia_B).ravel()
+
+
+# The array's layout, in order: (index name, entries, value). The value is the name of a
+# HelicopterParams attribute (a field or a derived property, copied as it is) or a function of
+# the parameters (a conversion). Every ``P_*`` index below is made from this one list, so an
+# entry added anywhere shifts the ones after it and cannot be misnumbered; ``pack`` fills the
+# array from it. After the last entry comes the variable-length table block, ``P_TABLE``.
+PACKED_LAYOUT: tuple[tuple[str, int, str | Callable[[HelicopterParams], Any]], ...] = (
+    ("P_MASS", 1, "mass_kg"),
+    ("P_G", 1, "g_mps2"),
+    ("P_RHO", 1, "rho_kg_m3"),
+    ("P_I", 9, lambda p: p.inertia_B.ravel()),  # the inertia tensor, row-major
+    ("P_IINV", 9, _inverse_inertia),  # its inverse, row-major
+    ("P_TAU_T", 1, "thrust_lag_s"),
+    ("P_TAU_F", 1, "flapping_lag_s"),
+    ("P_COLL_GAIN", 1, "coll_gain_rad"),
+    ("P_COLL_BIAS", 1, "coll_bias_rad"),
+    ("P_LONG_GAIN", 1, "long_gain_rad"),
+    ("P_LAT_GAIN", 1, "lat_gain_rad"),
+    ("P_PED_GAIN", 1, "ped_gain_rad"),
+    ("P_TR_BIAS", 1, "tr_bias_rad"),
+    ("P_ACT_TAU", 4, "actuator_lag_s"),  # [long, lat, coll, ped]
+    ("P_ACT_MIN", 4, "actuator_min"),
+    ("P_ACT_MAX", 4, "actuator_max"),
+    ("P_Z_COLL", 1, "Z_coll"),
+    ("P_Y_TR", 1, "Y_tr"),
+    ("P_L_LAT", 1, "L_lat"),
+    ("P_L_TR", 1, "L_tr"),
+    ("P_L_COLL", 1, "L_coll"),
+    ("P_M_LONG", 1, "M_long"),
+    ("P_M_COLL", 1, "M_coll"),
+    ("P_M_TR", 1, "M_tr"),
+    ("P_N_COLL", 1, "N_coll"),
+    ("P_N_TR", 1, "N_tr"),
+    ("P_N_LAT", 1, "N_lat"),
+    ("P_TH0_REF", 1, "theta0_ref_rad"),
+    ("P_THTR_REF", 1, "theta_tr_ref_rad"),
+    ("P_TH0_ZERO", 1, "theta0_zero_thrust_rad"),
+    ("P_FX", 1, "f_x_m2"),
+    ("P_FY", 1, "f_y_m2"),
+    ("P_FZ", 1, "f_z_m2"),
+    ("P_SCAS_ON", 1, lambda p: 1.0 if p.scas_enabled else 0.0),
+    ("P_SCAS_PITCH_ATT", 1, "scas_pitch_att"),
+    ("P_SCAS_PITCH_RATE", 1, "scas_pitch_rate"),
+    ("P_SCAS_ROLL_ATT", 1, "scas_roll_att"),
+    ("P_SCAS_ROLL_RATE", 1, "scas_roll_rate"),
+    ("P_SCAS_YAW_RATE", 1, "scas_yaw_rate"),
+    ("P_SCAS_AUTH", 1, "scas_authority"),
+    ("P_SCAS_PHI_REF", 1, lambda p: p.scas_references()[0]),
+    ("P_SCAS_THETA_REF", 1, lambda p: p.scas_references()[1]),
+    ("P_ZU_FADE", 1, lambda p: p.zu_fade_kt * KT_TO_MPS),  # m/s
+    ("P_X0", 1, "x0_mps2"),
+    ("P_Y0", 1, "y0_mps2"),
+    ("P_NSPD", 1, lambda p: len(p.table_speeds_kt)),  # number of table speeds n
+)
+
+
+def _layout_slices() -> tuple[dict[str, slice], int]:
+    slices: dict[str, slice] = {}
+    at = 0
+    for name, size, _ in PACKED_LAYOUT:
+        if name in slices or size < 1:
+            raise ValueError(f"PACKED_LAYOUT: {name} repeated or empty")
+        slices[name] = slice(at, at + size)
+        at += size
+    return slices, at
+
+
+# Each index name's entries in the packed array.
+PACKED_SLICES, P_TABLE = _layout_slices()
+# The table block at P_TABLE: n speeds (m/s), then for each DERIVATIVE_NAMES row its n values.
 N_DERIV = len(DERIVATIVE_NAMES)
-# Row indices into the table block (D_XU = 0, ...), for the compiled code.
-D_XU, D_XW, D_ZU, D_ZW, D_MU, D_MW, D_MQ, D_MP = range(8)
-D_YV, D_LV, D_LP, D_LQ, D_NV, D_NP, D_NR = range(8, 15)
-D_LU, D_NU, D_YU = range(15, 18)
+# Row indices into the table block (D_XU = 0, ...), for the compiled code: made from
+# DERIVATIVE_NAMES as the P_* from PACKED_LAYOUT.
+D_ROW = {name: i for i, name in enumerate(DERIVATIVE_NAMES)}
+
+# The start index of each entry, for the compiled code (plain ints: numba folds them in).
+P_MASS = PACKED_SLICES["P_MASS"].start
+P_G = PACKED_SLICES["P_G"].start
+P_RHO = PACKED_SLICES["P_RHO"].start
+P_I = PACKED_SLICES["P_I"].start
+P_IINV = PACKED_SLICES["P_IINV"].start
+P_TAU_T = PACKED_SLICES["P_TAU_T"].start
+P_TAU_F = PACKED_SLICES["P_TAU_F"].start
+P_COLL_GAIN = PACKED_SLICES["P_COLL_GAIN"].start
+P_COLL_BIAS = PACKED_SLICES["P_COLL_BIAS"].start
+P_LONG_GAIN = PACKED_SLICES["P_LONG_GAIN"].start
+P_LAT_GAIN = PACKED_SLICES["P_LAT_GAIN"].start
+P_PED_GAIN = PACKED_SLICES["P_PED_GAIN"].start
+P_TR_BIAS = PACKED_SLICES["P_TR_BIAS"].start
+P_ACT_TAU = PACKED_SLICES["P_ACT_TAU"].start
+P_ACT_MIN = PACKED_SLICES["P_ACT_MIN"].start
+P_ACT_MAX = PACKED_SLICES["P_ACT_MAX"].start
+P_Z_COLL = PACKED_SLICES["P_Z_COLL"].start
+P_Y_TR = PACKED_SLICES["P_Y_TR"].start
+P_L_LAT = PACKED_SLICES["P_L_LAT"].start
+P_L_TR = PACKED_SLICES["P_L_TR"].start
+P_L_COLL = PACKED_SLICES["P_L_COLL"].start
+P_M_LONG = PACKED_SLICES["P_M_LONG"].start
+P_M_COLL = PACKED_SLICES["P_M_COLL"].start
+P_M_TR = PACKED_SLICES["P_M_TR"].start
+P_N_COLL = PACKED_SLICES["P_N_COLL"].start
+P_N_TR = PACKED_SLICES["P_N_TR"].start
+P_N_LAT = PACKED_SLICES["P_N_LAT"].start
+P_TH0_REF = PACKED_SLICES["P_TH0_REF"].start
+P_THTR_REF = PACKED_SLICES["P_THTR_REF"].start
+P_TH0_ZERO = PACKED_SLICES["P_TH0_ZERO"].start
+P_FX = PACKED_SLICES["P_FX"].start
+P_FY = PACKED_SLICES["P_FY"].start
+P_FZ = PACKED_SLICES["P_FZ"].start
+P_SCAS_ON = PACKED_SLICES["P_SCAS_ON"].start
+P_SCAS_PITCH_ATT = PACKED_SLICES["P_SCAS_PITCH_ATT"].start
+P_SCAS_PITCH_RATE = PACKED_SLICES["P_SCAS_PITCH_RATE"].start
+P_SCAS_ROLL_ATT = PACKED_SLICES["P_SCAS_ROLL_ATT"].start
+P_SCAS_ROLL_RATE = PACKED_SLICES["P_SCAS_ROLL_RATE"].start
+P_SCAS_YAW_RATE = PACKED_SLICES["P_SCAS_YAW_RATE"].start
+P_SCAS_AUTH = PACKED_SLICES["P_SCAS_AUTH"].start
+P_SCAS_PHI_REF = PACKED_SLICES["P_SCAS_PHI_REF"].start
+P_SCAS_THETA_REF = PACKED_SLICES["P_SCAS_THETA_REF"].start
+P_ZU_FADE = PACKED_SLICES["P_ZU_FADE"].start
+P_X0 = PACKED_SLICES["P_X0"].start
+P_Y0 = PACKED_SLICES["P_Y0"].start
+P_NSPD = PACKED_SLICES["P_NSPD"].start
+
+D_XU = D_ROW["Xu"]
+D_XW = D_ROW["Xw"]
+D_ZU = D_ROW["Zu"]
+D_ZW = D_ROW["Zw"]
+D_MU = D_ROW["Mu"]
+D_MW = D_ROW["Mw"]
+D_MQ = D_ROW["Mq"]
+D_MP = D_ROW["Mp"]
+D_YV = D_ROW["Yv"]
+D_LV = D_ROW["Lv"]
+D_LP = D_ROW["Lp"]
+D_LQ = D_ROW["Lq"]
+D_NV = D_ROW["Nv"]
+D_NP = D_ROW["Np"]
+D_NR = D_ROW["Nr"]
+D_LU = D_ROW["Lu"]
+D_NU = D_ROW["Nu"]
+D_YU = D_ROW["Yu"]
+
+
+def table_row_slice(name: str, n_speeds: int) -> slice:
+    """Where derivative ``name``'s n values sit in a packed array of ``n_speeds`` speeds."""
+    start = P_TABLE + n_speeds * (1 + D_ROW[name])
+    return slice(start, start + n_speeds)
 
 
 @lru_cache(maxsize=64)
@@ -312,58 +413,11 @@ def pack(params: HelicopterParams) -> np.ndarray:
     """The flat float64 parameter array of ``params`` (cached; treat it as read-only)."""
     n = len(params.table_speeds_kt)
     P = np.zeros(P_TABLE + n * (1 + N_DERIV))
-    P[P_MASS] = params.mass_kg
-    P[P_G] = params.g_mps2
-    P[P_RHO] = params.rho_kg_m3
-    inertia = params.inertia_B
-    P[P_I : P_I + 9] = inertia.ravel()
-    P[P_IINV : P_IINV + 9] = np.linalg.inv(inertia).ravel()
-    P[P_TAU_T] = params.thrust_lag_s
-    P[P_TAU_F] = params.flapping_lag_s
-    P[P_COLL_GAIN] = params.coll_gain_rad
-    P[P_COLL_BIAS] = params.coll_bias_rad
-    P[P_LONG_GAIN] = params.long_gain_rad
-    P[P_LAT_GAIN] = params.lat_gain_rad
-    P[P_PED_GAIN] = params.ped_gain_rad
-    P[P_TR_BIAS] = params.tr_bias_rad
-    P[P_ACT_TAU : P_ACT_TAU + 4] = params.actuator_lag_s
-    P[P_ACT_MIN : P_ACT_MIN + 4] = params.actuator_min
-    P[P_ACT_MAX : P_ACT_MAX + 4] = params.actuator_max
-    P[P_Z_COLL] = params.Z_coll
-    P[P_Y_TR] = params.Y_tr
-    P[P_L_LAT] = params.L_lat
-    P[P_L_TR] = params.L_tr
-    P[P_L_COLL] = params.L_coll
-    P[P_M_LONG] = params.M_long
-    P[P_M_COLL] = params.M_coll
-    P[P_M_TR] = params.M_tr
-    P[P_N_COLL] = params.N_coll
-    P[P_N_TR] = params.N_tr
-    P[P_N_LAT] = params.N_lat
-    P[P_TH0_REF] = params.theta0_ref_rad
-    P[P_THTR_REF] = params.theta_tr_ref_rad
-    P[P_TH0_ZERO] = params.theta0_zero_thrust_rad
-    P[P_FX] = params.f_x_m2
-    P[P_FY] = params.f_y_m2
-    P[P_FZ] = params.f_z_m2
-    P[P_SCAS_ON] = 1.0 if params.scas_enabled else 0.0
-    P[P_SCAS_PITCH_ATT] = params.scas_pitch_att
-    P[P_SCAS_PITCH_RATE] = params.scas_pitch_rate
-    P[P_SCAS_ROLL_ATT] = params.scas_roll_att
-    P[P_SCAS_ROLL_RATE] = params.scas_roll_rate
-    P[P_SCAS_YAW_RATE] = params.scas_yaw_rate
-    P[P_SCAS_AUTH] = params.scas_authority
-    phi_ref, theta_ref = params.scas_references()
-    P[P_SCAS_PHI_REF] = phi_ref
-    P[P_SCAS_THETA_REF] = theta_ref
-    P[P_ZU_FADE] = params.zu_fade_kt * KT_TO_MPS
-    P[P_X0] = params.x0_mps2
-    P[P_Y0] = params.y0_mps2
-    P[P_NSPD] = n
+    for name, _, value in PACKED_LAYOUT:
+        P[PACKED_SLICES[name]] = getattr(params, value) if isinstance(value, str) else value(params)
     P[P_TABLE : P_TABLE + n] = np.asarray(params.table_speeds_kt) * KT_TO_MPS
-    for i, name in enumerate(DERIVATIVE_NAMES):
-        start = P_TABLE + n * (1 + i)
-        P[start : start + n] = getattr(params, name)
+    for name in DERIVATIVE_NAMES:
+        P[table_row_slice(name, n)] = getattr(params, name)
     P.setflags(write=False)
     return P
 
