@@ -11,6 +11,7 @@ import numpy as np
 
 from noeflight.units import KT_TO_MPS
 from noeflight.vehicle import params as hp
+from noeflight.vehicle import state
 from noeflight.vehicle.params import (
     DERIVATIVE_NAMES,
     P_TABLE,
@@ -102,3 +103,29 @@ def test_scas_off_and_default_references_pack_as_named():
 def test_derivative_row_constants_follow_the_names():
     for i, name in enumerate(DERIVATIVE_NAMES):
         assert getattr(hp, "D_" + name.upper()) == i == hp.D_ROW[name]
+
+
+def test_state_indices_name_their_entries():
+    x = state.make_state(
+        p_W=(1.0, 2.0, 3.0), v_W=(4.0, 5.0, 6.0), q_WB=(0.5, 0.5, 0.5, 0.5),
+        omega_B=(7.0, 8.0, 9.0), a_T=10.0, a1=11.0, b1=12.0,
+        actuators=(13.0, 14.0, 15.0, 16.0),
+    )  # fmt: skip
+    by_index = {
+        "p_N": (state.I_PN, 1.0), "p_E": (state.I_PE, 2.0), "p_D": (state.I_PD, 3.0),
+        "v_N": (state.I_VN, 4.0), "v_E": (state.I_VE, 5.0), "v_D": (state.I_VD, 6.0),
+        "q_w": (state.I_QW, 0.5), "q_x": (state.I_QX, 0.5), "q_y": (state.I_QY, 0.5),
+        "q_z": (state.I_QZ, 0.5), "p": (state.I_RATE_P, 7.0), "q": (state.I_RATE_Q, 8.0),
+        "r": (state.I_RATE_R, 9.0), "a_T": (state.I_AT, 10.0), "a1": (state.I_A1, 11.0),
+        "b1": (state.I_B1, 12.0), "act_long": (state.I_ACT_LONG, 13.0),
+        "act_lat": (state.I_ACT_LAT, 14.0), "act_coll": (state.I_ACT_COLL, 15.0),
+        "act_ped": (state.I_ACT_PED, 16.0),
+    }  # fmt: skip
+    assert set(by_index) == set(state.STATE_NAMES) and len(x) == state.N_STATE
+    for name, (i, value) in by_index.items():
+        assert state.STATE_NAMES[i] == name and x[i] == value, name
+    # the stick channels index the actuators in stick order
+    for c, name in enumerate(state.STICK_NAMES):
+        assert x[state.SL_ACT][c] == x[by_index["act_" + name][0]]
+    v = state.view(x)
+    assert v.h == -3.0 and list(x[state.SL_LAGGED]) == [10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0]

@@ -51,7 +51,7 @@ from noeflight.control.slow_loop import slow_loop_core
 from noeflight.rates import RateSchedule
 from noeflight.vehicle.model import scas_compiled
 from noeflight.vehicle.params import HelicopterParams
-from noeflight.vehicle.state import I_ACT, SL_P, SL_V
+from noeflight.vehicle.state import COLL, I_ACT_COLL, LAT, LONG, PED, SL_ACT, SL_P, SL_V
 
 TWO_PI = 2.0 * math.pi
 # Largest lag_speedup accepted: the compensated actuator's discrete error shrinks by
@@ -139,10 +139,10 @@ class Autopilot:
         # the reference starts at rest on the current attitude, inside +-phi_max
         self.attitude_ref[0, 0] = min(max(phi, -self._phi_max), self._phi_max)
         self.attitude_ref[1, 0] = min(max(theta, -self._phi_max), self._phi_max)
-        self.collective_cmd = float(x0[I_ACT + 2])
+        self.collective_cmd = float(x0[I_ACT_COLL])
         d_long, d_lat, d_ped = scas_compiled(self._P, x0)
-        act = x0[I_ACT : I_ACT + 4]
-        self.stick = np.array([act[0] - d_long, act[1] - d_lat, act[2], act[3] - d_ped])
+        act = x0[SL_ACT]
+        self.stick = np.array([act[LONG] - d_long, act[LAT] - d_lat, act[COLL], act[PED] - d_ped])
 
     # ------------------------------------------------------------------ loops
     def slow_update(self, x: np.ndarray, cmd: PathCommand) -> None:

@@ -54,7 +54,28 @@ from numba import njit
 from noeflight.frames import euler_rates_to_body
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import aero_accelerations, scas_compiled
-from noeflight.vehicle.state import I_A1, I_ACT, I_B1, I_OMEGA, I_Q, I_V
+from noeflight.vehicle.state import (
+    COLL,
+    I_A1,
+    I_ACT_COLL,
+    I_ACT_LAT,
+    I_ACT_LONG,
+    I_ACT_PED,
+    I_B1,
+    I_QW,
+    I_QX,
+    I_QY,
+    I_QZ,
+    I_RATE_P,
+    I_RATE_Q,
+    I_RATE_R,
+    I_VD,
+    I_VE,
+    I_VN,
+    LAT,
+    LONG,
+    PED,
+)
 
 TWO_PI = 2.0 * math.pi
 
@@ -66,7 +87,7 @@ def _clip(a, lo, hi):
 
 @njit(cache=True)
 def euler_of_state(x):
-    qw, qx, qy, qz = x[I_Q], x[I_Q + 1], x[I_Q + 2], x[I_Q + 3]
+    qw, qx, qy, qz = x[I_QW], x[I_QX], x[I_QY], x[I_QZ]
     phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
     s = _clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0)
     theta = math.asin(s)
@@ -143,9 +164,9 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     1 = uncompensated). Also returns the
     wanted body angular acceleration (for logs and tests): (stick, omega_dot_des)."""
     phi, theta, psi = euler_of_state(x)
-    p = x[I_OMEGA]
-    q = x[I_OMEGA + 1]
-    r = x[I_OMEGA + 2]
+    p = x[I_RATE_P]
+    q = x[I_RATE_Q]
+    r = x[I_RATE_R]
     phi_d, theta_d, psi_d = euler_rates(phi, theta, p, q, r)
     # 1. linear law on the Euler angular accelerations
     w2 = omega_f * omega_f
@@ -164,8 +185,8 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     wd2 = E[2, 1] * edd1 + E[2, 2] * edd2 - cf * phi_d * theta_d
     wd2 += (-sf * ct * phi_d - cf * st * theta_d) * psi_d
     # 3. moment inverse: control = omega_dot + I^-1 (omega x I omega) - aerodynamic part
-    vN, vE, vD = x[I_V], x[I_V + 1], x[I_V + 2]
-    qw, qx, qy, qz = x[I_Q], x[I_Q + 1], x[I_Q + 2], x[I_Q + 3]
+    vN, vE, vD = x[I_VN], x[I_VE], x[I_VD]
+    qw, qx, qy, qz = x[I_QW], x[I_QX], x[I_QY], x[I_QZ]
     # R_WB columns (frames.quat_to_dcm), v_B = R^T v_W
     r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
     r10 = 2.0 * (qx * qy + qw * qz)
@@ -189,7 +210,7 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     gyro0 = P[hp.P_IINV + 0] * g0 + P[hp.P_IINV + 1] * g1 + P[hp.P_IINV + 2] * g2
     gyro1 = P[hp.P_IINV + 3] * g0 + P[hp.P_IINV + 4] * g1 + P[hp.P_IINV + 5] * g2
     gyro2 = P[hp.P_IINV + 6] * g0 + P[hp.P_IINV + 7] * g1 + P[hp.P_IINV + 8] * g2
-    coll_act = x[I_ACT + 2]
+    coll_act = x[I_ACT_COLL]
     dth0 = P[hp.P_COLL_GAIN] * coll_act + P[hp.P_COLL_BIAS] - P[hp.P_TH0_REF]
     rl = wd0 + gyro0 - La - P[hp.P_L_COLL] * dth0
     rm = wd1 + gyro1 - Ma - P[hp.P_M_COLL] * dth0
@@ -205,19 +226,24 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     if lag_n != 1.0:
         tau_f = P[hp.P_TAU_F]
         act_long = lag_lead_command(
-            act_long, x[I_A1] / P[hp.P_LONG_GAIN], x[I_ACT], tau_f, P[hp.P_ACT_TAU], lag_n
+            act_long,
+            x[I_A1] / P[hp.P_LONG_GAIN],
+            x[I_ACT_LONG],
+            tau_f,
+            P[hp.P_ACT_TAU + LONG],
+            lag_n,
         )
         act_lat = lag_lead_command(
-            act_lat, x[I_B1] / P[hp.P_LAT_GAIN], x[I_ACT + 1], tau_f, P[hp.P_ACT_TAU + 1], lag_n
+            act_lat, x[I_B1] / P[hp.P_LAT_GAIN], x[I_ACT_LAT], tau_f, P[hp.P_ACT_TAU + LAT], lag_n
         )
-        act_ped = lag_lead_command(act_ped, 0.0, x[I_ACT + 3], 0.0, P[hp.P_ACT_TAU + 3], lag_n)
+        act_ped = lag_lead_command(act_ped, 0.0, x[I_ACT_PED], 0.0, P[hp.P_ACT_TAU + PED], lag_n)
     # 5. subtract the SCAS (a known function of the state)
     d_long, d_lat, d_ped = scas_compiled(P, x)
     stick = np.empty(4)
-    stick[0] = _clip(act_long - d_long, P[hp.P_ACT_MIN + 0], P[hp.P_ACT_MAX + 0])
-    stick[1] = _clip(act_lat - d_lat, P[hp.P_ACT_MIN + 1], P[hp.P_ACT_MAX + 1])
-    stick[2] = _clip(coll_cmd, P[hp.P_ACT_MIN + 2], P[hp.P_ACT_MAX + 2])
-    stick[3] = _clip(act_ped - d_ped, P[hp.P_ACT_MIN + 3], P[hp.P_ACT_MAX + 3])
+    stick[LONG] = _clip(act_long - d_long, P[hp.P_ACT_MIN + LONG], P[hp.P_ACT_MAX + LONG])
+    stick[LAT] = _clip(act_lat - d_lat, P[hp.P_ACT_MIN + LAT], P[hp.P_ACT_MAX + LAT])
+    stick[COLL] = _clip(coll_cmd, P[hp.P_ACT_MIN + COLL], P[hp.P_ACT_MAX + COLL])
+    stick[PED] = _clip(act_ped - d_ped, P[hp.P_ACT_MIN + PED], P[hp.P_ACT_MAX + PED])
     wdes = np.empty(3)
     wdes[0] = wd0
     wdes[1] = wd1

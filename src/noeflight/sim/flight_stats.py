@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from noeflight.frames import quat_to_euler
-from noeflight.vehicle.state import I_P, I_Q, I_V
+from noeflight.vehicle.state import I_PD, I_PE, I_PN, I_VD, I_VE, I_VN, SL_Q
 from noeflight.world.terrain import terrain_eval
 
 # Layout of the accumulator (one float64 array; nobody outside this module writes raw offsets)
@@ -113,7 +113,7 @@ def _cross_track(route_w, pn, pe):
 @njit(cache=True)
 def gather_tick(acc, x, a_c, tkind, tfp, twaves, tgrid, skid_below_m, route_w, s_cum, window_m):
     """Fold state ``x`` (with the commanded acceleration ``a_c`` in force) into ``acc``."""
-    pn, pe, h = x[I_P], x[I_P + 1], -x[I_P + 2]
+    pn, pe, h = x[I_PN], x[I_PE], -x[I_PD]
     if not math.isnan(acc[FS_PREV_N]):
         acc[FS_DISTANCE] += math.hypot(pn - acc[FS_PREV_N], pe - acc[FS_PREV_E])
     acc[FS_PREV_N] = pn
@@ -125,10 +125,10 @@ def gather_tick(acc, x, a_c, tkind, tfp, twaves, tgrid, skid_below_m, route_w, s
     acc[FS_AGL_MAX] = max(acc[FS_AGL_MAX], agl)
     acc[FS_SKID_AGL_MIN] = min(acc[FS_SKID_AGL_MIN], agl - skid_below_m)
     acc[FS_CROSS_MAX] = max(acc[FS_CROSS_MAX], _cross_track(route_w, pn, pe))
-    euler = quat_to_euler(x[I_Q : I_Q + 4])  # (as the log's phi_deg, theta_deg)
+    euler = quat_to_euler(x[SL_Q])  # (as the log's phi_deg, theta_deg)
     acc[FS_BANK_MAX] = max(acc[FS_BANK_MAX], abs(euler[0]))
     acc[FS_PITCH_MAX] = max(acc[FS_PITCH_MAX], abs(euler[1]))
-    v0, v1, v2 = x[I_V], x[I_V + 1], x[I_V + 2]
+    v0, v1, v2 = x[I_VN], x[I_VE], x[I_VD]
     acc[FS_SPEED_MAX] = max(acc[FS_SPEED_MAX], math.sqrt(v0 * v0 + v1 * v1 + v2 * v2))
     # ride: the CG's jerk in W, the second difference of the velocity over the base tick
     if not math.isnan(acc[FS_PREV_V]):

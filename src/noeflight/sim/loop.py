@@ -63,7 +63,7 @@ from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.vehicle.plant import start_plant
-from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.state import I_PD, I_PE, I_PN, SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
 # The sensor-noise stream: a spawn key far from the world's children (0, 1, ... one per
@@ -526,14 +526,14 @@ class _FlightLoop:
                 self.progress(t, s.max_time_s, decisions)
             # -- integrate (Sec. III.A)
             t0 = perf()
-            x_prev0, x_prev1, x_prev2 = x[0], x[1], x[2]
+            x_prev0, x_prev1, x_prev2 = x[I_PN], x[I_PE], x[I_PD]
             x = heli.step(stick, dt)
             if k < n_ticks:  # the tick flown, in the mode in force (summary mode_time_s)
                 mode = gout.mode
                 mode_ticks[mode] = mode_ticks.get(mode, 0) + 1
             k += 1
             if gates:  # the [[gate]] crossings of this tick (sim/gates.py)
-                gates.step(t, dt, x_prev0, x_prev1, -x_prev2, x[0], x[1], -x[2])
+                gates.step(t, dt, x_prev0, x_prev1, -x_prev2, x[I_PN], x[I_PE], -x[I_PD])
             t1 = perf()
             T["plant"] += t1 - t0
             # -- judge: envelope, collision, goal
@@ -544,7 +544,7 @@ class _FlightLoop:
             # the state reached, with the a_c that was in force on the way (flight_stats)
             gather_tick(stats, x, ap.a_c_W, tr.kind, tr.fp, tr.waves, tr.grid,
                         skid, route_w, s_cum, window)  # fmt: skip
-            dn, de = x[0] - goal[0], x[1] - goal[1]
+            dn, de = x[I_PN] - goal[0], x[I_PE] - goal[1]
             if dn * dn + de * de <= goal_r2 and stats[FS_PROGRESS] >= progress_goal:
                 self._log(rec, k * dt, x, ap, gout, db, math.nan)
                 outcome, message = Outcome.REACHED, Outcome.REACHED.message

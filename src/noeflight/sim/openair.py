@@ -28,7 +28,18 @@ from noeflight.units import KT_TO_MPS, RAD_TO_DEG
 from noeflight.vehicle.model import BASE_DT_S, Helicopter, derivatives_compiled
 from noeflight.vehicle.params import HelicopterParams, generic_helicopter, pack
 from noeflight.vehicle.plant import Plant, start_plant
-from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.state import (
+    I_PD,
+    I_PE,
+    I_PN,
+    I_VD,
+    I_VE,
+    I_VN,
+    SL_OMEGA,
+    SL_P,
+    SL_Q,
+    SL_V,
+)
 from noeflight.vehicle.trim import trim
 
 # The demonstration path: [north, east, h up] in metres. From a hover at 10 m, 150 m legs
@@ -114,9 +125,9 @@ def fly_open_air(
             v = x[SL_V]
             rows[j] = (
                 t,
-                x[0],
-                x[1],
-                -x[2],
+                x[I_PN],
+                x[I_PE],
+                -x[I_PD],
                 math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
                 v[0],
                 v[1],
@@ -128,9 +139,9 @@ def fly_open_air(
                 *stick,
                 *ap.a_c_W,
                 *ap.a_d_W,
-                xd[3],
-                xd[4],
-                xd[5] - g,
+                xd[I_VN],
+                xd[I_VE],
+                xd[I_VD] - g,
                 ap.k,
                 float(ap.envelope_case),
                 ec[0] * RAD_TO_DEG,
@@ -158,9 +169,9 @@ def _row(t, x, stick, ap, cmd, af) -> tuple:
     v = x[SL_V]
     return (
         t,
-        x[0],
-        x[1],
-        -x[2],
+        x[I_PN],
+        x[I_PE],
+        -x[I_PD],
         math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
         v[0],
         v[1],
@@ -305,7 +316,7 @@ def fly_hover_turn(model: str = "generic", duration_s: float = 20.0) -> dict[str
     stop = PathFeederParams().stop_time_s
 
     def cmd(t, x):
-        d = math.hypot(x[0] - p0[0], x[1] - p0[1])
+        d = math.hypot(x[I_PN] - p0[0], x[I_PE] - p0[1])
         return PathCommand(
             end_ne=(p0[0], p0[1]), speed_mps=d / stop, gamma_rad=0.0, r_zd_m=p0[2],
             heading_rad=math.pi,

@@ -136,7 +136,19 @@ def _quasi_steady_control(params: HelicopterParams) -> np.ndarray:
     from noeflight.frames import quat_to_dcm
     from noeflight.vehicle import model as m
     from noeflight.vehicle import params as hp
-    from noeflight.vehicle.state import I_A1, I_ACT, I_AT, I_B1, SL_OMEGA, SL_Q, SL_V
+    from noeflight.vehicle.state import (
+        COLL,
+        I_A1,
+        I_ACT,
+        I_AT,
+        I_B1,
+        LAT,
+        LONG,
+        SL_ACT,
+        SL_OMEGA,
+        SL_Q,
+        SL_V,
+    )
     from noeflight.vehicle.trim import trim
 
     tr = trim(params, 0.0)
@@ -149,10 +161,10 @@ def _quasi_steady_control(params: HelicopterParams) -> np.ndarray:
         for s in (h, -h):
             x = tr.x.copy()
             x[I_ACT + j] += s
-            act = x[I_ACT : I_ACT + 4]
-            x[I_AT] = m.thrust_steady(P, act[2])
-            x[I_A1] = params.long_gain_rad * act[0]
-            x[I_B1] = params.lat_gain_rad * act[1]
+            act = x[SL_ACT]
+            x[I_AT] = m.thrust_steady(P, act[COLL])
+            x[I_A1] = params.long_gain_rad * act[LONG]
+            x[I_B1] = params.lat_gain_rad * act[LAT]
             xd = m.derivatives_compiled(x, act.copy(), P)
             out.append(np.concatenate((R.T @ xd[SL_V], xd[SL_OMEGA])))
         G[:, j] = (out[0] - out[1]) / (2.0 * h)

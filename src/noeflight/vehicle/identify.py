@@ -59,7 +59,7 @@ from noeflight.units import FT_TO_M, KT_TO_MPS
 from noeflight.vehicle import jsbsim_plant as jp
 from noeflight.vehicle.linearize import BODY_NAMES, RIGID_BODY, linearize_body
 from noeflight.vehicle.params import DERIVATIVE_NAMES, HelicopterParams, generic_helicopter
-from noeflight.vehicle.state import COLL, LAT, LONG, N_STICK, PED, make_state
+from noeflight.vehicle.state import COLL, I_ACT, LAT, LONG, N_STICK, PED, SL_OMEGA, SL_V, make_state
 from noeflight.vehicle.trim import newton
 
 IDENT_VERSION = 1  # bump when the procedure below changes: the cache is keyed on it
@@ -138,7 +138,7 @@ def _trim_state(z, v_W, psi, p_W) -> np.ndarray:
 def _residual(plant, z, v_W, psi, p_W) -> np.ndarray:
     x = _trim_state(z, v_W, psi, p_W)
     xd = plant.derivatives(x, z[:4])
-    return np.concatenate((xd[3:6], xd[10:13]))
+    return np.concatenate((xd[SL_V], xd[SL_OMEGA]))
 
 
 def trim(plant, speed_mps: float, heading_rad: float, p_W, z0=None) -> Trim:
@@ -215,13 +215,13 @@ def _probe_lags(plant: jp.JSBSimPlant, x_hover: np.ndarray, stick: np.ndarray) -
     taus = np.empty(4)
     for k in range(4):
         plant.settle(x_hover, stick)
-        a0 = plant._read_state()[jp.I_ACT + k]
+        a0 = plant._read_state()[I_ACT + k]
         s = stick.copy()
         s[k] += LAG_PROBE_STEP
         plant._write_commands(s)
         for _ in range(LAG_PROBE_FRAMES):
             plant._fdm.run()
-        a1 = plant._read_state()[jp.I_ACT + k]
+        a1 = plant._read_state()[I_ACT + k]
         remaining = 1.0 - (a1 - a0) / LAG_PROBE_STEP
         taus[k] = -LAG_PROBE_FRAMES * jp.JSBSIM_DT_S / math.log(remaining)
     return taus

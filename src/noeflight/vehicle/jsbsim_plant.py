@@ -48,13 +48,15 @@ from noeflight.units import FT_TO_M, LB_TO_KG
 from noeflight.vehicle.state import (
     COLL,
     I_A1,
-    I_ACT,
     I_AT,
     I_B1,
+    I_PE,
+    I_PN,
     LAT,
     LONG,
     N_STATE,
     PED,
+    SL_ACT,
     SL_OMEGA,
     SL_P,
     SL_Q,
@@ -408,7 +410,7 @@ class JSBSimPlant:
     def settle(self, x, stick_act) -> None:
         """JSBSim frozen at state x with its actuators settled on ``stick_act``."""
         if not self._spun_up:
-            self._spin_up(float(x[0]), float(x[1]))
+            self._spin_up(float(x[I_PN]), float(x[I_PE]))
         self._write_commands(stick_act)
         self._write_state(x)
         for _ in range(SETTLE_RUN_IC - 1):
@@ -417,7 +419,7 @@ class JSBSimPlant:
     def reset(self, x0) -> None:
         """Start from state x0 (airborne start: spin-up hidden), actuators at x0's."""
         x0 = np.asarray(x0, dtype=float)
-        act = x0[I_ACT : I_ACT + 4].copy()
+        act = x0[SL_ACT].copy()
         self.settle(x0, act)
         self._stick = act
         self._x = self._read_state()
@@ -467,7 +469,7 @@ class JSBSimPlant:
         undisturbed flight: evaluate derivatives before or after a flight, not within one."""
         x = np.asarray(x, dtype=float)
         saved_x, saved_stick = self._x.copy(), self._stick.copy()
-        act = x[I_ACT : I_ACT + 4]
+        act = x[SL_ACT]
         self.settle(x, act)
         uvw_dot, pqr_dot = self._body_accelerations()
         q = np.ascontiguousarray(x[SL_Q])
@@ -481,7 +483,7 @@ class JSBSimPlant:
         xd[SL_OMEGA] = pqr_dot
         stick = np.asarray(stick, dtype=float)
         act_dot = (stick - act) / self.act_tau_s
-        xd[I_ACT : I_ACT + 4] = act_dot
+        xd[SL_ACT] = act_dot
         xd[I_A1] = self.rigging.long_gain * self._act_scale[LONG] * act_dot[LONG]
         xd[I_B1] = self.rigging.lat_gain * self._act_scale[LAT] * act_dot[LAT]
         xd[I_AT] = 0.0
@@ -491,7 +493,7 @@ class JSBSimPlant:
 
     def reset_to(self, x, stick) -> None:
         """Back to a flight state (after a frozen evaluation)."""
-        self.settle(x, x[I_ACT : I_ACT + 4])
+        self.settle(x, x[SL_ACT])
         self._stick = np.asarray(stick, dtype=float).copy()
         self._x = self._read_state()
 

@@ -28,7 +28,16 @@ from noeflight.frames import euler_to_quat, quat_to_dcm, quat_to_euler
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import derivatives_compiled
 from noeflight.vehicle.params import HelicopterParams
-from noeflight.vehicle.state import I_AT, N_STATE, N_STICK, SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.state import (
+    I_AT,
+    N_STATE,
+    N_STICK,
+    SL_LAGGED,
+    SL_OMEGA,
+    SL_P,
+    SL_Q,
+    SL_V,
+)
 
 FD_STEP = 1e-5  # central-difference step (m/s, rad/s, rad, m, stick units)
 
@@ -86,7 +95,7 @@ def to_body(x) -> np.ndarray:
     y[3:6] = x[SL_OMEGA]
     y[6:9] = quat_to_euler(q)
     y[9:12] = x[SL_P]
-    y[12:] = x[I_AT:]
+    y[12:] = x[SL_LAGGED]
     return y
 
 
@@ -100,7 +109,7 @@ def from_body(y) -> np.ndarray:
     x[SL_V] = R @ y[0:3]
     x[SL_Q] = q
     x[SL_OMEGA] = y[3:6]
-    x[I_AT:] = y[12:]
+    x[SL_LAGGED] = y[12:]
     return x
 
 
@@ -125,7 +134,7 @@ def body_derivatives(f, y, stick) -> np.ndarray:
     yd[7] = om[1] * cf - om[2] * sf
     yd[8] = qs / ct
     yd[9:12] = xd[SL_P]
-    yd[12:] = xd[I_AT:]
+    yd[12:] = xd[SL_LAGGED]
     return yd
 
 

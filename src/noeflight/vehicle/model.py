@@ -115,18 +115,35 @@ from noeflight.vehicle.params import (
     HelicopterParams,
 )
 from noeflight.vehicle.state import (
-    COLL,
     I_A1,
     I_ACT,
+    I_ACT_COLL,
+    I_ACT_LAT,
+    I_ACT_LONG,
+    I_ACT_PED,
     I_AT,
     I_B1,
     I_OMEGA,
+    I_PD,
+    I_PE,
+    I_PN,
     I_Q,
+    I_QW,
+    I_QX,
+    I_QY,
+    I_QZ,
+    I_RATE_P,
+    I_RATE_Q,
+    I_RATE_R,
     I_V,
+    I_VD,
+    I_VE,
+    I_VN,
     LAT,
     LONG,
     N_STATE,
     PED,
+    SL_OMEGA,
     SL_Q,
     SL_V,
 )
@@ -314,18 +331,18 @@ def scas_compiled(P, x):
     """
     if P[P_SCAS_ON] == 0.0:
         return 0.0, 0.0, 0.0
-    qw = x[I_Q]
-    qx = x[I_Q + 1]
-    qy = x[I_Q + 2]
-    qz = x[I_Q + 3]
+    qw = x[I_QW]
+    qx = x[I_QX]
+    qy = x[I_QY]
+    qz = x[I_QZ]
     phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
     s = _clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0)
     theta = math.asin(s)
     auth = P[P_SCAS_AUTH]
     d_long = P[P_SCAS_PITCH_ATT] * (theta - P[P_SCAS_THETA_REF])
-    d_long += P[P_SCAS_PITCH_RATE] * x[I_OMEGA + 1]
-    d_lat = P[P_SCAS_ROLL_ATT] * (phi - P[P_SCAS_PHI_REF]) + P[P_SCAS_ROLL_RATE] * x[I_OMEGA]
-    d_ped = P[P_SCAS_YAW_RATE] * x[I_OMEGA + 2]
+    d_long += P[P_SCAS_PITCH_RATE] * x[I_RATE_Q]
+    d_lat = P[P_SCAS_ROLL_ATT] * (phi - P[P_SCAS_PHI_REF]) + P[P_SCAS_ROLL_RATE] * x[I_RATE_P]
+    d_ped = P[P_SCAS_YAW_RATE] * x[I_RATE_R]
     return _clip(d_long, -auth, auth), _clip(d_lat, -auth, auth), _clip(d_ped, -auth, auth)
 
 
@@ -354,25 +371,25 @@ def actuator_command(P, x, stick):
 def derivatives_compiled(x, stick, P):
     """dx/dt for state x and pilot stick [long, lat, coll, ped] (P: params.pack)."""
     xdot = np.empty(N_STATE)
-    q = x[I_Q : I_Q + 4]
+    q = x[SL_Q]
     R = quat_to_dcm(q)
-    vN = x[I_V]
-    vE = x[I_V + 1]
-    vD = x[I_V + 2]
+    vN = x[I_VN]
+    vE = x[I_VE]
+    vD = x[I_VD]
     # Air velocity in B (still air): v_B = R^T v_W
     u = R[0, 0] * vN + R[1, 0] * vE + R[2, 0] * vD
     v = R[0, 1] * vN + R[1, 1] * vE + R[2, 1] * vD
     w = R[0, 2] * vN + R[1, 2] * vE + R[2, 2] * vD
-    p = x[I_OMEGA]
-    qr = x[I_OMEGA + 1]
-    r = x[I_OMEGA + 2]
+    p = x[I_RATE_P]
+    qr = x[I_RATE_Q]
+    r = x[I_RATE_R]
     a_T = x[I_AT]
     a1 = x[I_A1]
     b1 = x[I_B1]
-    act_long = x[I_ACT + LONG]
-    act_lat = x[I_ACT + LAT]
-    act_coll = x[I_ACT + COLL]
-    act_ped = x[I_ACT + PED]
+    act_long = x[I_ACT_LONG]
+    act_lat = x[I_ACT_LAT]
+    act_coll = x[I_ACT_COLL]
+    act_ped = x[I_ACT_PED]
 
     fx, fy, fz, La, Ma, Na = aero_accelerations(P, u, v, w, p, qr, r)
     nx, ny, nz, fy_tr, Lc, Mc, Nc = control_accelerations(P, a1, b1, act_coll, act_ped)
@@ -381,15 +398,15 @@ def derivatives_compiled(x, stick, P):
     fz += a_T * nz
 
     # Translational: p_dot = v_W; v_dot = R f_B + g e_D
-    xdot[0] = vN
-    xdot[1] = vE
-    xdot[2] = vD
+    xdot[I_PN] = vN
+    xdot[I_PE] = vE
+    xdot[I_PD] = vD
     for k in range(3):
         xdot[I_V + k] = R[k, 0] * fx + R[k, 1] * fy + R[k, 2] * fz
-    xdot[I_V + 2] += P[P_G]
+    xdot[I_VD] += P[P_G]
 
     # Attitude kinematics
-    qd = quat_derivative(q, x[I_OMEGA : I_OMEGA + 3])
+    qd = quat_derivative(q, x[SL_OMEGA])
     for k in range(4):
         xdot[I_Q + k] = qd[k]
 
@@ -427,7 +444,7 @@ def rk4_step_compiled(x, stick, P, dt):
     k3 = derivatives_compiled(x + 0.5 * dt * k2, stick, P)
     k4 = derivatives_compiled(x + dt * k3, stick, P)
     xn = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    nq = math.sqrt(xn[I_Q] ** 2 + xn[I_Q + 1] ** 2 + xn[I_Q + 2] ** 2 + xn[I_Q + 3] ** 2)
+    nq = math.sqrt(xn[I_QW] ** 2 + xn[I_QX] ** 2 + xn[I_QY] ** 2 + xn[I_QZ] ** 2)
     for k in range(4):
         xn[I_Q + k] /= nq
     return xn
@@ -569,7 +586,7 @@ class Helicopter:
         self.params = params if params is not None else hp.generic_helicopter()
         self._P = hp.pack(self.params)
         self._x = np.zeros(N_STATE)
-        self._x[I_Q] = 1.0
+        self._x[I_QW] = 1.0
 
     def reset(self, x0) -> None:
         x = np.array(x0, dtype=np.float64)

@@ -1,6 +1,7 @@
 """The helicopter's state vector: one flat float64 array with a named layout.
 
-Layout (start indices; nobody outside this module writes raw offsets):
+Layout (nobody outside this module writes raw offsets: use the ``I_*`` indices and ``SL_*``
+slices below, made from the one ordered list ``STATE_NAMES``):
 
 ====================  =====  ==================================================
 field                 size   meaning
@@ -29,21 +30,51 @@ import numpy as np
 from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.units import G0
 
-I_P = 0
-I_V = 3
-I_Q = 6
-I_OMEGA = 10
-I_AT = 13
-I_A1 = 14
-I_B1 = 15
-I_ACT = 16
-N_STATE = 20
+# The layout, one scalar name per entry in order: every index below is made from this list.
+STATE_NAMES = (
+    ("p_N", "p_E", "p_D", "v_N", "v_E", "v_D", "q_w", "q_x", "q_y", "q_z", "p", "q", "r")
+    + ("a_T", "a1", "b1", "act_long", "act_lat", "act_coll", "act_ped")
+)  # fmt: skip
+_AT = {name: i for i, name in enumerate(STATE_NAMES)}
+N_STATE = len(STATE_NAMES)
+
+# One index per entry (plain ints: numba folds them into the compiled code). Read and write the
+# state vector through these or the slices below, never through raw offsets.
+I_PN = _AT["p_N"]  # position, north-east-down, m
+I_PE = _AT["p_E"]
+I_PD = _AT["p_D"]
+I_VN = _AT["v_N"]  # velocity in W, m/s
+I_VE = _AT["v_E"]
+I_VD = _AT["v_D"]
+I_QW = _AT["q_w"]  # attitude quaternion [w, x, y, z]
+I_QX = _AT["q_x"]
+I_QY = _AT["q_y"]
+I_QZ = _AT["q_z"]
+I_RATE_P = _AT["p"]  # body rates [p, q, r], rad/s
+I_RATE_Q = _AT["q"]
+I_RATE_R = _AT["r"]
+I_AT = _AT["a_T"]
+I_A1 = _AT["a1"]
+I_B1 = _AT["b1"]
+I_ACT_LONG = _AT["act_long"]  # actuators, stick units
+I_ACT_LAT = _AT["act_lat"]
+I_ACT_COLL = _AT["act_coll"]
+I_ACT_PED = _AT["act_ped"]
+
+# The start of each field of the table above
+I_P = I_PN
+I_V = I_VN
+I_Q = I_QW
+I_OMEGA = I_RATE_P
+I_ACT = I_ACT_LONG
 
 SL_P = slice(I_P, I_P + 3)
 SL_V = slice(I_V, I_V + 3)
 SL_Q = slice(I_Q, I_Q + 4)
 SL_OMEGA = slice(I_OMEGA, I_OMEGA + 3)
 SL_ACT = slice(I_ACT, I_ACT + 4)
+# The lagged states after the rigid body: rotor (a_T, a1, b1) and actuators
+SL_LAGGED = slice(I_AT, N_STATE)
 
 # Stick / actuator channel indices
 LONG = 0
@@ -53,10 +84,18 @@ PED = 3
 N_STICK = 4
 STICK_NAMES = ("long", "lat", "coll", "ped")
 
-STATE_NAMES = (
-    ("p_N", "p_E", "p_D", "v_N", "v_E", "v_D", "q_w", "q_x", "q_y", "q_z", "p", "q", "r")
-    + ("a_T", "a1", "b1", "act_long", "act_lat", "act_coll", "act_ped")
-)  # fmt: skip
+
+def _check_layout() -> None:
+    """The fields of the table above are contiguous in STATE_NAMES, the actuators in stick order."""
+    groups = ((I_P, ("p_N", "p_E", "p_D")), (I_V, ("v_N", "v_E", "v_D")),
+              (I_Q, ("q_w", "q_x", "q_y", "q_z")), (I_OMEGA, ("p", "q", "r")),
+              (I_ACT, tuple("act_" + c for c in STICK_NAMES)))  # fmt: skip
+    for start, names in groups:
+        if STATE_NAMES[start : start + len(names)] != names:
+            raise ValueError(f"state layout: {names} not contiguous from {start}")
+
+
+_check_layout()
 
 
 def make_state(
@@ -140,7 +179,7 @@ class StateView:
     @property
     def h(self) -> float:
         """Height up, m (-p_D)."""
-        return float(-self.x[I_P + 2])
+        return float(-self.x[I_PD])
 
 
 def view(x: np.ndarray) -> StateView:

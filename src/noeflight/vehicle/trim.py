@@ -23,14 +23,13 @@ from noeflight.vehicle.params import HelicopterParams
 from noeflight.vehicle.state import (
     COLL,
     I_A1,
-    I_ACT,
     I_AT,
     I_B1,
-    I_P,
     LAT,
     LONG,
     N_STATE,
     PED,
+    SL_ACT,
     SL_OMEGA,
     SL_P,
     SL_Q,
@@ -84,7 +83,7 @@ def _state(P, z, v_W, psi, p_W) -> np.ndarray:
     x[SL_V] = v_W
     x[SL_Q] = euler_to_quat(z[4], z[5], psi)
     x[SL_OMEGA] = 0.0
-    x[I_ACT : I_ACT + 4] = act
+    x[SL_ACT] = act
     x[I_AT] = thrust_steady(P, act[COLL])
     x[I_A1] = P[hp.P_LONG_GAIN] * act[LONG]
     x[I_B1] = P[hp.P_LAT_GAIN] * act[LAT]
@@ -93,8 +92,8 @@ def _state(P, z, v_W, psi, p_W) -> np.ndarray:
 
 def _residual(P_scas_off, z, v_W, psi, p_W) -> np.ndarray:
     x = _state(P_scas_off, z, v_W, psi, p_W)
-    xd = derivatives_compiled(x, x[I_ACT : I_ACT + 4].copy(), P_scas_off)
-    return np.concatenate((xd[3:6], xd[10:13]))
+    xd = derivatives_compiled(x, x[SL_ACT].copy(), P_scas_off)
+    return np.concatenate((xd[SL_V], xd[SL_OMEGA]))
 
 
 def trim(
@@ -144,7 +143,7 @@ def trim(
         raise TrimError(f"trim at {speed_mps:.2f} m/s needs stick {stick} beyond the travel")
     xd = derivatives_compiled(x, stick, P)
     mask = np.ones(N_STATE, dtype=bool)
-    mask[I_P : I_P + 3] = False
+    mask[SL_P] = False
     residual = float(np.max(np.abs(xd[mask])))
     return TrimResult(
         x=x,
