@@ -22,7 +22,7 @@ from noeflight.rates import SimParams
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import Helicopter, derivatives_compiled, scas_compiled
 from noeflight.vehicle.params import HelicopterParams
-from noeflight.vehicle.state import I_A1, I_ACT, I_B1, I_OMEGA, N_STATE, SL_Q, SL_V
+from noeflight.vehicle.state import I_A1, I_ACT, I_B1, I_OMEGA, N_STATE, SL_OMEGA, SL_Q, SL_V
 from noeflight.vehicle.trim import trim
 
 H = HelicopterParams()
@@ -58,7 +58,8 @@ def test_commanded_body_acceleration_is_the_linear_law_through_the_kinematics():
     for _ in range(10):
         x = random_state(rng)
         att_c = rng.uniform(-0.3, 0.3, 3)
-        _, wdes = fast_loop_core(P, MINV, x, att_c, np.zeros(3), np.zeros(3), 0.5, OMEGA, ZETA, 1.0)
+        z3 = np.zeros(3)
+        wdes = fast_loop_core(P, MINV, x, att_c, z3, z3, 0.5, OMEGA, ZETA, 1.0).omega_dot_des_B
         eta = quat_to_euler(x[SL_Q].copy())
         eta_d = np.array(euler_rates(eta[0], eta[1], *x[I_OMEGA : I_OMEGA + 3]))
         e = att_c - eta
@@ -81,17 +82,18 @@ def test_stick_produces_the_commanded_angular_acceleration_in_the_plant():
     for _ in range(20):
         x = random_state(rng)
         att_c = quat_to_euler(x[SL_Q].copy()) + rng.uniform(-0.05, 0.05, 3)
-        stick, wdes = fast_loop_core(
+        out = fast_loop_core(
             P, MINV, x, att_c, np.zeros(3), np.zeros(3), x[I_ACT + 2], OMEGA, ZETA, 1.0
         )
+        stick = out.stick
         assert np.all(np.abs(stick[[0, 1, 3]]) < 1.0)  # not clipped in this test
-        d_long, d_lat, d_ped = scas_compiled(P, x)
-        act = stick + np.array([d_long, d_lat, 0.0, d_ped])
+        scas = scas_compiled(P, x)
+        act = stick + np.array([scas.d_long, scas.d_lat, 0.0, scas.d_ped])
         x[I_ACT : I_ACT + 4] = act
         x[I_A1] = H.long_gain_rad * act[0]
         x[I_B1] = H.lat_gain_rad * act[1]
         xd = derivatives_compiled(x, stick, P)
-        np.testing.assert_allclose(xd[10:13], wdes, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(xd[SL_OMEGA], out.omega_dot_des_B, rtol=1e-9, atol=1e-9)
 
 
 def test_lag_lead_command_by_hand():

@@ -133,3 +133,22 @@ def test_after_climbing_over_woods_the_descent_keeps_the_clearance():
     r = fly(hills_scene(1, amplitude_m=0.5, density_per_ha=8).scenario, sensor_threads=1)
     assert r.summary["near_misses"] == 0 and r.summary["min_clearance_m"] > 1.5
     assert r.summary["min_skid_agl_m"] > 2.5
+
+
+def test_the_envelope_fields_pass_through_the_slow_loop_by_name():
+    # A fast reversal (v_H opposite to v_Hd, Case 1): the slow loop's a_c, k, case and
+    # V_Hmax are the envelope's own for the desired acceleration of Eqs. (1)-(4).
+    from noeflight.control.envelope import limit_acceleration
+
+    p = AutopilotParams()
+    cmd = PathCommand(end_ne=(-100.0, 0.0), speed_mps=8.0, gamma_rad=0.0, r_zd_m=-10.0)
+    v_W = np.array([6.0, 1.0, 0.2])
+    out = slow_loop(cmd, np.array([0.0, 0.0, -10.5]), v_W, p)
+    env = limit_acceleration(
+        out.a_d_W[2], out.v_Hd_W, v_W[:2], tau_v_s=p.tau_v_s, a_min_mps2=p.a_min_mps2,
+        a_max_mps2=p.a_max_mps2, phi_max_rad=math.radians(p.phi_max_deg),
+    )  # fmt: skip
+    assert out.case == env.case and out.case in (EnvelopeCase.CASE1_PART1, EnvelopeCase.CASE1_PART2)
+    assert 0.0 <= out.k < 1.0 and out.k == env.k and out.v_H_max_mps == env.v_H_max_mps
+    np.testing.assert_array_equal(out.a_c_W, env.a_c_W)
+    np.testing.assert_allclose(out.v_Hd_W, [-8.0, 0.0], atol=1e-12)

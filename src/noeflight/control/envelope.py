@@ -17,8 +17,9 @@ not depend on ``k`` at all, ``a_Hc = -v_H / tau_v``. When that violates Eq. (12)
 procedure does what Case 1 part 1 does (``k = 0``, then the hard limit of Step 4); we
 report ``k = 0`` and ``EnvelopeCase.HOVER``.
 
-The core is a numba function of floats (called from the compiled autopilot step); the
-``limit_acceleration`` wrapper returns a named result for everyone else.
+The core is a numba function of floats returning a ``NamedTuple`` (``EnvelopeCore``; called
+from the compiled slow loop); the ``limit_acceleration`` wrapper returns a named result with
+vectors for everyone else.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,6 +57,17 @@ class EnvelopeResult:
     v_H_max_mps: float  # V_H,max of Eq. (13)
 
 
+class EnvelopeCore(NamedTuple):
+    """What ``envelope_core`` returns (floats; numba builds and reads it by field)."""
+
+    a_Hc_n: float  # commanded horizontal acceleration, north (Eq. 9 after Step 4), m/s^2
+    a_Hc_e: float
+    a_zc: float  # commanded vertical acceleration, down (Eqs. 10-11), m/s^2
+    k: float  # the speed scale of Eq. (9)
+    case: int  # an EnvelopeCase value
+    v_H_max: float  # V_H,max of Eq. (13), m/s
+
+
 @njit(cache=True)
 def envelope_core(
     a_zd: float,
@@ -66,8 +79,8 @@ def envelope_core(
     a_min: float,
     a_max: float,
     phi_max: float,
-) -> tuple[float, float, float, float, int, float]:
-    """Steps 1-4 on floats. Returns (a_Hc_n, a_Hc_e, a_zc, k, case, V_Hmax)."""
+) -> EnvelopeCore:
+    """Steps 1-4 on floats."""
     # Step 1: a_Hc := a_Hd = (v_Hd - v_H) / tau_v (Eq. 3); a_zc := a_zd (Eq. 4) clipped to
     # A_min <= -a_zc <= A_max, i.e. Eqs. (10) and (11).
     a_Hd_n = (v_Hd_n - v_H_n) / tau_v
@@ -84,7 +97,7 @@ def envelope_core(
     a_norm = math.sqrt(a_H * a_H + a_zc * a_zc)
     phi_c = math.atan2(a_H, -a_zc)
     if a_norm <= a_max and phi_c <= phi_max:
-        return a_Hd_n, a_Hd_e, a_zc, 1.0, 0, v_H_max
+        return EnvelopeCore(a_Hd_n, a_Hd_e, a_zc, 1.0, 0, v_H_max)
     # Step 3: k from Cases 1 and 2 with Eqs. (14)-(16).
     n2 = v_Hd_n * v_Hd_n + v_Hd_e * v_Hd_e  # ||v_Hd||^2
     dot = v_Hd_n * v_H_n + v_Hd_e * v_H_e  # v_Hd . v_H
@@ -139,7 +152,7 @@ def envelope_core(
         s = a_H_lim / m
         a_Hc_n *= s
         a_Hc_e *= s
-    return a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max
+    return EnvelopeCore(a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max)
 
 
 def limit_acceleration(
@@ -161,7 +174,7 @@ def limit_acceleration(
         raise ValueError("need 0 <= A_min <= A_max (Eq. 6)")
     if not (0.0 <= phi_max_rad < 0.5 * math.pi):
         raise ValueError("need phi_max in [0, pi/2) (Eq. 7)")
-    n, e, z, k, case, vmax = envelope_core(
+    o = envelope_core(
         float(a_zd),
         float(v_Hd[0]),
         float(v_Hd[1]),
@@ -172,4 +185,6 @@ def limit_acceleration(
         float(a_max_mps2),
         float(phi_max_rad),
     )
-    return EnvelopeResult(np.array([n, e, z]), float(k), EnvelopeCase(case), float(vmax))
+    return EnvelopeResult(
+        np.array([o.a_Hc_n, o.a_Hc_e, o.a_zc]), float(o.k), EnvelopeCase(o.case), float(o.v_H_max)
+    )

@@ -47,6 +47,7 @@ Named simplifications:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -85,6 +86,29 @@ def _clip(a, lo, hi):
     return lo if a < lo else (hi if a > hi else a)
 
 
+class EulerAngles(NamedTuple):
+    """3-2-1 Euler angles of R_WB, rad."""
+
+    phi: float  # roll
+    theta: float  # pitch
+    psi: float  # heading
+
+
+class EulerRates(NamedTuple):
+    """Their time derivatives, rad/s."""
+
+    phi_dot: float
+    theta_dot: float
+    psi_dot: float
+
+
+class FastLoopOutput(NamedTuple):
+    """What ``fast_loop_core`` returns."""
+
+    stick: np.ndarray  # [long, lat, coll, ped], clipped to the travel
+    omega_dot_des_B: np.ndarray  # the wanted body angular acceleration (step 2), rad/s^2
+
+
 @njit(cache=True)
 def euler_of_state(x):
     qw, qx, qy, qz = x[I_QW], x[I_QX], x[I_QY], x[I_QZ]
@@ -92,7 +116,7 @@ def euler_of_state(x):
     s = _clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0)
     theta = math.asin(s)
     psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return phi, theta, psi
+    return EulerAngles(phi, theta, psi)
 
 
 @njit(cache=True)
@@ -104,7 +128,7 @@ def euler_rates(phi, theta, p, q, r):
     phi_d = p + (q * sf + r * cf) * tt
     theta_d = q * cf - r * sf
     psi_d = (q * sf + r * cf) / ct
-    return phi_d, theta_d, psi_d
+    return EulerRates(phi_d, theta_d, psi_d)
 
 
 def reference_transition(omega_r: float, dt: float) -> np.ndarray:
@@ -161,13 +185,19 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     """Stick [long, lat, coll, ped] for attitude command att_c = (phi, theta, psi), Euler-rate
     and Euler-acceleration feed-forward rate_c and acc_c, collective stick coll_cmd;
     ``lag_n`` the speed-up of the compensated actuator and flapping lags (step 4;
-    1 = uncompensated). Also returns the
-    wanted body angular acceleration (for logs and tests): (stick, omega_dot_des)."""
-    phi, theta, psi = euler_of_state(x)
+    1 = uncompensated). Also returns the wanted body angular acceleration (for logs and
+    tests)."""
+    att = euler_of_state(x)
+    phi = att.phi
+    theta = att.theta
+    psi = att.psi
     p = x[I_RATE_P]
     q = x[I_RATE_Q]
     r = x[I_RATE_R]
-    phi_d, theta_d, psi_d = euler_rates(phi, theta, p, q, r)
+    rates = euler_rates(phi, theta, p, q, r)
+    phi_d = rates.phi_dot
+    theta_d = rates.theta_dot
+    psi_d = rates.psi_dot
     # 1. linear law on the Euler angular accelerations
     w2 = omega_f * omega_f
     c1 = 2.0 * zeta_f * omega_f
@@ -200,7 +230,7 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     u = r00 * vN + r10 * vE + r20 * vD
     v = r01 * vN + r11 * vE + r21 * vD
     w = r02 * vN + r12 * vE + r22 * vD
-    _, _, _, La, Ma, Na = aero_accelerations(P, u, v, w, p, q, r)
+    aero = aero_accelerations(P, u, v, w, p, q, r)
     Ip0 = P[hp.P_I + 0] * p + P[hp.P_I + 1] * q + P[hp.P_I + 2] * r
     Ip1 = P[hp.P_I + 3] * p + P[hp.P_I + 4] * q + P[hp.P_I + 5] * r
     Ip2 = P[hp.P_I + 6] * p + P[hp.P_I + 7] * q + P[hp.P_I + 8] * r
@@ -212,9 +242,9 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     gyro2 = P[hp.P_IINV + 6] * g0 + P[hp.P_IINV + 7] * g1 + P[hp.P_IINV + 8] * g2
     coll_act = x[I_ACT_COLL]
     dth0 = P[hp.P_COLL_GAIN] * coll_act + P[hp.P_COLL_BIAS] - P[hp.P_TH0_REF]
-    rl = wd0 + gyro0 - La - P[hp.P_L_COLL] * dth0
-    rm = wd1 + gyro1 - Ma - P[hp.P_M_COLL] * dth0
-    rn = wd2 + gyro2 - Na - P[hp.P_N_COLL] * dth0
+    rl = wd0 + gyro0 - aero.L - P[hp.P_L_COLL] * dth0
+    rm = wd1 + gyro1 - aero.M - P[hp.P_M_COLL] * dth0
+    rn = wd2 + gyro2 - aero.N - P[hp.P_N_COLL] * dth0
     a1 = Minv[0, 0] * rl + Minv[0, 1] * rm + Minv[0, 2] * rn
     b1 = Minv[1, 0] * rl + Minv[1, 1] * rm + Minv[1, 2] * rn
     dtr = Minv[2, 0] * rl + Minv[2, 1] * rm + Minv[2, 2] * rn
@@ -238,14 +268,14 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
         )
         act_ped = lag_lead_command(act_ped, 0.0, x[I_ACT_PED], 0.0, P[hp.P_ACT_TAU + PED], lag_n)
     # 5. subtract the SCAS (a known function of the state)
-    d_long, d_lat, d_ped = scas_compiled(P, x)
+    scas = scas_compiled(P, x)
     stick = np.empty(4)
-    stick[LONG] = _clip(act_long - d_long, P[hp.P_ACT_MIN + LONG], P[hp.P_ACT_MAX + LONG])
-    stick[LAT] = _clip(act_lat - d_lat, P[hp.P_ACT_MIN + LAT], P[hp.P_ACT_MAX + LAT])
+    stick[LONG] = _clip(act_long - scas.d_long, P[hp.P_ACT_MIN + LONG], P[hp.P_ACT_MAX + LONG])
+    stick[LAT] = _clip(act_lat - scas.d_lat, P[hp.P_ACT_MIN + LAT], P[hp.P_ACT_MAX + LAT])
     stick[COLL] = _clip(coll_cmd, P[hp.P_ACT_MIN + COLL], P[hp.P_ACT_MAX + COLL])
-    stick[PED] = _clip(act_ped - d_ped, P[hp.P_ACT_MIN + PED], P[hp.P_ACT_MAX + PED])
+    stick[PED] = _clip(act_ped - scas.d_ped, P[hp.P_ACT_MIN + PED], P[hp.P_ACT_MAX + PED])
     wdes = np.empty(3)
     wdes[0] = wd0
     wdes[1] = wd1
     wdes[2] = wd2
-    return stick, wdes
+    return FastLoopOutput(stick, wdes)

@@ -61,10 +61,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from noeflight.control.fast_loop import EulerAngles
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import aero_accelerations
 from noeflight.vehicle.params import HelicopterParams
@@ -112,7 +114,7 @@ def _dcm_to_euler(R):
     theta = math.asin(s)
     phi = math.atan2(R[2, 1], R[2, 2])
     psi = math.atan2(R[1, 0], R[0, 0])
-    return phi, theta, psi
+    return EulerAngles(phi, theta, psi)
 
 
 @njit(cache=True)
@@ -160,21 +162,32 @@ def select_candidate(cands):
     return best
 
 
+class SteadyTilt(NamedTuple):
+    """Step 1's steady rotor and tail-rotor settings and the aerodynamic force they go with."""
+
+    a1: float  # longitudinal disc tilt, rad
+    b1: float  # lateral disc tilt, rad
+    theta_tr: float  # tail-rotor pitch, rad
+    fx: float  # aerodynamic specific force in B at that air velocity, m/s^2
+    fy: float
+    fz: float
+
+
 @njit(cache=True)
 def _steady_tilt(P, Minv, u, v, w, coll_pitch):
     """Step 1: (a1, b1, theta_tr) with zero steady moments at air velocity (u, v, w) in B
     and collective pitch ``coll_pitch`` (rad), from the model's linear control moments:
     L = L_lat b1 + L_tr dtr + L_coll dth0, M = M_long a1 + M_coll dth0 + M_tr dtr,
     N = N_coll dth0 + N_tr dtr + N_lat b1 (dtr, dth0 about the hover rigging)."""
-    fx, fy, fz, La, Ma, Na = aero_accelerations(P, u, v, w, 0.0, 0.0, 0.0)
+    aero = aero_accelerations(P, u, v, w, 0.0, 0.0, 0.0)
     dth0 = coll_pitch - P[hp.P_TH0_REF]
-    rl = -La - P[hp.P_L_COLL] * dth0
-    rm = -Ma - P[hp.P_M_COLL] * dth0
-    rn = -Na - P[hp.P_N_COLL] * dth0
+    rl = -aero.L - P[hp.P_L_COLL] * dth0
+    rm = -aero.M - P[hp.P_M_COLL] * dth0
+    rn = -aero.N - P[hp.P_N_COLL] * dth0
     a1 = Minv[0, 0] * rl + Minv[0, 1] * rm + Minv[0, 2] * rn
     b1 = Minv[1, 0] * rl + Minv[1, 1] * rm + Minv[1, 2] * rn
     dtr = Minv[2, 0] * rl + Minv[2, 1] * rm + Minv[2, 2] * rn
-    return a1, b1, P[hp.P_THTR_REF] + dtr, fx, fy, fz
+    return SteadyTilt(a1, b1, P[hp.P_THTR_REF] + dtr, aero.fx, aero.fy, aero.fz)
 
 
 def tilt_moment_matrix(params: HelicopterParams) -> np.ndarray:
@@ -189,13 +202,28 @@ def tilt_moment_matrix(params: HelicopterParams) -> np.ndarray:
     return np.linalg.inv(M)
 
 
+class ForceInverseCore(NamedTuple):
+    """What ``force_inverse_core`` returns (floats; numba builds it by field)."""
+
+    phi: float  # commanded attitude, 3-2-1 Euler angles, rad
+    theta: float
+    psi: float
+    a_T: float  # main-rotor thrust per mass, m/s^2
+    coll_pitch: float  # collective blade pitch for a_T (steady thrust), rad
+    alpha: float  # angle of attack against the reference frame (zero sideslip), rad
+    phi_W: float  # wind-axis roll, rad
+    chi_ref: float  # heading of the reference frame, rad
+    gamma_ref: float
+    s: float  # the wind frame's weight: 0 heading frame (hover), 1 wind frame
+    a1: float  # the steady disc tilts assumed, rad
+    b1: float
+
+
 @njit(cache=True)
 def force_inverse_core(
     P, Minv, a_c, v_W, psi_h, blend_lo, blend_hi, max_turn, alpha0, phiw0, passes
 ):
-    """Steps 1-5; the reference heading moves from psi_h by at most max_turn (rad).
-    Returns an array of 12:
-    [phi, theta, psi, a_T, coll_pitch, alpha, phi_W, chi_ref, gamma_ref, s, a1, b1]."""
+    """Steps 1-5; the reference heading moves from psi_h by at most max_turn (rad)."""
     vh = math.hypot(v_W[0], v_W[1])
     chi = math.atan2(v_W[1], v_W[0])
     gam = math.atan2(-v_W[2], vh)
@@ -228,8 +256,12 @@ def force_inverse_core(
         v = R[0, 1] * v_W[0] + R[1, 1] * v_W[1] + R[2, 1] * v_W[2]
         ww = R[0, 2] * v_W[0] + R[1, 2] * v_W[1] + R[2, 2] * v_W[2]
         coll_pitch = th0_zero + a_T / zc  # thrust_steady inverted
-        a1, b1, th_tr, fx, fy, fz = _steady_tilt(P, Minv, u, v, ww, coll_pitch)
-        fy += P[hp.P_Y_TR] * th_tr
+        tilt = _steady_tilt(P, Minv, u, v, ww, coll_pitch)
+        a1 = tilt.a1
+        b1 = tilt.b1
+        fx = tilt.fx
+        fy = tilt.fy + P[hp.P_Y_TR] * tilt.theta_tr
+        fz = tilt.fz
         nx = math.sin(a1) * math.cos(b1)
         ny = math.sin(b1)
         nz = -math.cos(a1) * math.cos(b1)
@@ -245,21 +277,21 @@ def force_inverse_core(
         alpha = cands[i, 0]
         phi_w = cands[i, 1]
     R = _rot_zyx_xy(chi_ref, gam_ref, phi_w, alpha)
-    phi, theta, psi = _dcm_to_euler(R)
-    out = np.empty(12)
-    out[0] = phi
-    out[1] = theta
-    out[2] = psi
-    out[3] = a_T
-    out[4] = th0_zero + a_T / zc
-    out[5] = alpha
-    out[6] = phi_w
-    out[7] = chi_ref
-    out[8] = gam_ref
-    out[9] = s
-    out[10] = a1
-    out[11] = b1
-    return out
+    att = _dcm_to_euler(R)
+    return ForceInverseCore(
+        phi=att.phi,
+        theta=att.theta,
+        psi=att.psi,
+        a_T=a_T,
+        coll_pitch=th0_zero + a_T / zc,
+        alpha=alpha,
+        phi_W=phi_w,
+        chi_ref=chi_ref,
+        gamma_ref=gam_ref,
+        s=s,
+        a1=a1,
+        b1=b1,
+    )
 
 
 @dataclass(frozen=True)
@@ -302,7 +334,7 @@ class ForceInverse:
         alpha0=0.0,
         phiw0=0.0,
         max_turn_rad: float = math.pi,
-    ) -> np.ndarray:
+    ) -> ForceInverseCore:
         return force_inverse_core(
             self.P,
             self.Minv,
@@ -322,16 +354,16 @@ class ForceInverse:
         removed) at velocity ``v_W``; ``psi_h`` is the heading used at low speed."""
         o = self.solve_raw(a_c_W, v_W, psi_h, alpha0, phiw0)
         return ForceInverseResult(
-            phi_rad=float(o[0]),
-            theta_rad=float(o[1]),
-            psi_rad=float(o[2]),
-            a_T_mps2=float(o[3]),
-            collective=self.collective_stick(float(o[4])),
-            alpha_rad=float(o[5]),
-            phi_W_rad=float(o[6]),
-            chi_ref_rad=float(o[7]),
-            gamma_ref_rad=float(o[8]),
-            wind_weight=float(o[9]),
-            a1_rad=float(o[10]),
-            b1_rad=float(o[11]),
+            phi_rad=float(o.phi),
+            theta_rad=float(o.theta),
+            psi_rad=float(o.psi),
+            a_T_mps2=float(o.a_T),
+            collective=self.collective_stick(float(o.coll_pitch)),
+            alpha_rad=float(o.alpha),
+            phi_W_rad=float(o.phi_W),
+            chi_ref_rad=float(o.chi_ref),
+            gamma_ref_rad=float(o.gamma_ref),
+            wind_weight=float(o.s),
+            a1_rad=float(o.a1),
+            b1_rad=float(o.b1),
         )

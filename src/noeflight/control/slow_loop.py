@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -39,6 +40,23 @@ class SlowLoopOutput:
     v_H_max_mps: float  # Eq. (13)
 
 
+class SlowLoopCore(NamedTuple):
+    """What ``slow_loop_core`` returns (floats, W north-east-down; numba builds it by field)."""
+
+    v_Hd_n: float  # desired horizontal velocity (Eq. 1), m/s
+    v_Hd_e: float
+    v_zd: float  # desired vertical velocity, down (Eq. 2), m/s
+    a_Hd_n: float  # desired acceleration (Eqs. 3-4), m/s^2
+    a_Hd_e: float
+    a_zd: float
+    a_Hc_n: float  # commanded acceleration after the envelope (Eq. 5), m/s^2
+    a_Hc_e: float
+    a_zc: float
+    k: float  # speed scale of Eq. (9)
+    case: int  # an EnvelopeCase value
+    v_H_max: float  # Eq. (13), m/s
+
+
 @njit(cache=True)
 def slow_loop_core(
     end_n: float,
@@ -62,10 +80,7 @@ def slow_loop_core(
     v_down_max: float,
     stop_fraction: float,
 ):
-    """Eqs. (1)-(4) and the envelope on floats.
-
-    Returns (v_Hd_n, v_Hd_e, v_zd, a_Hd_n, a_Hd_e, a_zd, a_Hc_n, a_Hc_e, a_zc, k, case, V_Hmax).
-    """
+    """Eqs. (1)-(4) and the envelope on floats."""
     dr_n = end_n - p_n
     dr_e = end_e - p_e
     dr = math.hypot(dr_n, dr_e)
@@ -93,22 +108,20 @@ def slow_loop_core(
         v_lim = min(v_lim, max(v_down_max - v_zd, 0.0))
         if k_r * e_z > k_v * v_lim:
             a_zd = k_v * (v_zd + v_lim - v_z) - g
-    a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max = envelope_core(
-        a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max
-    )
-    return (
-        v_Hd_n,
-        v_Hd_e,
-        v_zd,
-        a_Hd_n,
-        a_Hd_e,
-        a_zd,
-        a_Hc_n,
-        a_Hc_e,
-        a_zc,
-        k,
-        case,
-        v_H_max,
+    env = envelope_core(a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max)
+    return SlowLoopCore(
+        v_Hd_n=v_Hd_n,
+        v_Hd_e=v_Hd_e,
+        v_zd=v_zd,
+        a_Hd_n=a_Hd_n,
+        a_Hd_e=a_Hd_e,
+        a_zd=a_zd,
+        a_Hc_n=env.a_Hc_n,
+        a_Hc_e=env.a_Hc_e,
+        a_zc=env.a_zc,
+        k=env.k,
+        case=env.case,
+        v_H_max=env.v_H_max,
     )
 
 
@@ -118,7 +131,7 @@ def slow_loop(
     """One slow-loop step: Eqs. (1)-(4), then Steps 1-4 of the envelope."""
     if not (-0.5 * math.pi < cmd.gamma_rad < 0.5 * math.pi):
         raise ValueError("gamma_d must be in (-90 deg, 90 deg) (Eq. 2)")
-    out = slow_loop_core(
+    o = slow_loop_core(
         float(cmd.end_ne[0]),
         float(cmd.end_ne[1]),
         float(cmd.speed_mps),
@@ -141,11 +154,11 @@ def slow_loop(
         params.descent_stop_fraction,
     )
     return SlowLoopOutput(
-        v_Hd_W=np.array(out[0:2]),
-        v_zd_mps=float(out[2]),
-        a_d_W=np.array(out[3:6]),
-        a_c_W=np.array(out[6:9]),
-        k=float(out[9]),
-        case=EnvelopeCase(out[10]),
-        v_H_max_mps=float(out[11]),
+        v_Hd_W=np.array([o.v_Hd_n, o.v_Hd_e]),
+        v_zd_mps=float(o.v_zd),
+        a_d_W=np.array([o.a_Hd_n, o.a_Hd_e, o.a_zd]),
+        a_c_W=np.array([o.a_Hc_n, o.a_Hc_e, o.a_zc]),
+        k=float(o.k),
+        case=EnvelopeCase(o.case),
+        v_H_max_mps=float(o.v_H_max),
     )

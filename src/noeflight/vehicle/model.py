@@ -33,12 +33,14 @@ Named simplifications (each also noted where it is coded):
 - The rotor speed is constant (governed): no engine or rotor-speed dynamics.
 
 All compiled functions take flat float64 arrays: the state ``x`` (layout in ``state.py``),
-the stick ``[long, lat, coll, ped]`` and the packed parameters ``P`` (``params.pack``).
+the stick ``[long, lat, coll, ped]`` and the packed parameters ``P`` (``params.pack``); those
+that give several numbers return a ``NamedTuple`` (``AeroAccelerations``, ...), read by field.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -148,6 +150,49 @@ from noeflight.vehicle.state import (
     SL_V,
 )
 
+
+# ---------------------------------------------------------------------------------------------
+# What the compiled functions return (numba builds and reads these by field)
+# ---------------------------------------------------------------------------------------------
+class TableSegment(NamedTuple):
+    """Where an airspeed falls in the derivative table."""
+
+    i: int  # the segment [speed i, speed i + 1]
+    w: float  # the weight of speed i + 1 (0 at speed i, 1 at speed i + 1)
+
+
+class AeroAccelerations(NamedTuple):
+    """Aerodynamic specific force (m/s^2) and angular acceleration (rad/s^2), in B."""
+
+    fx: float
+    fy: float
+    fz: float
+    L: float
+    M: float
+    N: float
+
+
+class ControlAccelerations(NamedTuple):
+    """The rotor's disc normal, the tail rotor's side force per mass (m/s^2) and the control
+    angular accelerations (rad/s^2), in B."""
+
+    nx: float
+    ny: float
+    nz: float
+    fy_tr: float
+    L: float
+    M: float
+    N: float
+
+
+class ScasIncrements(NamedTuple):
+    """The SCAS's stick increments (stick units), added ahead of the actuators."""
+
+    d_long: float
+    d_lat: float
+    d_ped: float
+
+
 # ---------------------------------------------------------------------------------------------
 # Stability-derivative table: interpolation and the closed-form u-integral
 # ---------------------------------------------------------------------------------------------
@@ -155,17 +200,17 @@ from noeflight.vehicle.state import (
 
 @njit(cache=True)
 def _segment(P, V):
-    """Segment index i and weight w of airspeed V >= 0 in the table (held beyond the end)."""
+    """The segment of airspeed V >= 0 in the table (held beyond the end)."""
     n = int(P[P_NSPD])
     if n == 1:
-        return 0, 0.0
+        return TableSegment(0, 0.0)
     S = P_TABLE
     if V >= P[S + n - 1]:
-        return n - 2, 1.0
+        return TableSegment(n - 2, 1.0)
     i = 0
     while V > P[S + i + 1]:
         i += 1
-    return i, (V - P[S + i]) / (P[S + i + 1] - P[S + i])
+    return TableSegment(i, (V - P[S + i]) / (P[S + i + 1] - P[S + i]))
 
 
 @njit(cache=True)
@@ -180,8 +225,8 @@ def _coef(P, row, i, w):
 @njit(cache=True)
 def coefficient(P, row, V):
     """Derivative ``DERIVATIVE_NAMES[row]`` interpolated linearly at airspeed V (m/s)."""
-    i, w = _segment(P, V)
-    return _coef(P, row, i, w)
+    seg = _segment(P, V)
+    return _coef(P, row, seg.i, seg.w)
 
 
 @njit(cache=True)
@@ -229,7 +274,7 @@ def aero_accelerations(P, u, v, w, p, q, r):
     """Aerodynamic specific force (m/s^2) and angular acceleration (rad/s^2) in B.
 
     Stability derivatives (data sheet, AH-1S) plus quadratic fuselage drag, for the air
-    velocity [u, v, w] and body rates [p, q, r]. Returns (fx, fy, fz, L, M, N).
+    velocity [u, v, w] and body rates [p, q, r].
     The u-terms are integrals so that d/du gives the tabulated Xu, Zu, Mu at every speed:
     X_u-part(u) = sgn(u) int_0^|u| (Xu(s) + rho f_x min(s, s_last) / m) ds (odd: drag opposes
     motion both ways), M_u-part likewise (odd: flapback reverses), Z_u-part(u) =
@@ -237,7 +282,9 @@ def aero_accelerations(P, u, v, w, p, q, r):
     a slope kept continuous through hover: translational lift works backwards too).
     """
     V = math.sqrt(u * u + v * v + w * w)
-    i, wt = _segment(P, V)
+    seg = _segment(P, V)
+    i = seg.i
+    wt = seg.w
     au = abs(u)
     sgn = 1.0 if u >= 0.0 else -1.0
     x_part = sgn * (_integral(P, D_XU, au, 0.0) + _drag_slope_integral(P, au))
@@ -260,7 +307,7 @@ def aero_accelerations(P, u, v, w, p, q, r):
     fy += sgn * _integral(P, D_YU, au, 0.0)
     fx += P[P_X0]
     fy += P[P_Y0]
-    return fx, fy, fz, L, M, N
+    return AeroAccelerations(fx, fy, fz, L, M, N)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -291,8 +338,8 @@ def control_accelerations(P, a1, b1, coll, ped):
     """Rotor and tail-rotor specific force and control angular acceleration in B.
 
     Thrust a_T is *not* an argument: the force returned is per unit thrust along the disc
-    normal n_B plus the tail-rotor side force. Returns (nx, ny, nz, fy_tr, L, M, N): the disc
-    normal, the tail-rotor side force per mass, and the control moments per inertia, linear
+    normal n_B plus the tail-rotor side force: the disc normal, the tail-rotor side force per
+    mass, and the control moments per inertia, linear
     about the hover rigging (data sheet): L = 145.8 b1 + 6.38 dth_tr - 0.94 dth0;
     M = -26.5 a1 - 1.67 dth0 - 0.12 dth_tr; N = 11.3 dth0 - 9.89 dth_tr - 0.23 b1.
     """
@@ -308,7 +355,7 @@ def control_accelerations(P, a1, b1, coll, ped):
     L = P[P_L_LAT] * b1 + P[P_L_TR] * dtr + P[P_L_COLL] * dth0
     M = P[P_M_LONG] * a1 + P[P_M_COLL] * dth0 + P[P_M_TR] * dtr
     N = P[P_N_COLL] * dth0 + P[P_N_TR] * dtr + P[P_N_LAT] * b1
-    return nx, ny, nz, fy_tr, L, M, N
+    return ControlAccelerations(nx, ny, nz, fy_tr, L, M, N)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -323,14 +370,14 @@ def _clip(a, lo, hi):
 
 @njit(cache=True)
 def scas_compiled(P, x):
-    """SCAS stick increments (d_long, d_lat, d_ped) for state x; zero when disabled.
+    """SCAS stick increments for state x; zero when disabled.
 
     Pitch: d_long = 0.281 (theta - theta_ref) + 0.727 q (nose up -> forward stick);
     roll: d_lat = -0.133 (phi - phi_ref) - 0.096 p (right bank -> left stick);
     yaw: d_ped = -0.33 r (rate damping only, see params). Each clipped to +-authority.
     """
     if P[P_SCAS_ON] == 0.0:
-        return 0.0, 0.0, 0.0
+        return ScasIncrements(0.0, 0.0, 0.0)
     qw = x[I_QW]
     qx = x[I_QX]
     qy = x[I_QY]
@@ -343,20 +390,22 @@ def scas_compiled(P, x):
     d_long += P[P_SCAS_PITCH_RATE] * x[I_RATE_Q]
     d_lat = P[P_SCAS_ROLL_ATT] * (phi - P[P_SCAS_PHI_REF]) + P[P_SCAS_ROLL_RATE] * x[I_RATE_P]
     d_ped = P[P_SCAS_YAW_RATE] * x[I_RATE_R]
-    return _clip(d_long, -auth, auth), _clip(d_lat, -auth, auth), _clip(d_ped, -auth, auth)
+    return ScasIncrements(
+        _clip(d_long, -auth, auth), _clip(d_lat, -auth, auth), _clip(d_ped, -auth, auth)
+    )
 
 
 @njit(cache=True)
 def actuator_command(P, x, stick):
     """The actuators' commanded positions: pilot stick (clipped to its travel) + SCAS,
     clipped to the actuator travel. Returns a new 4-vector."""
-    d_long, d_lat, d_ped = scas_compiled(P, x)
+    scas = scas_compiled(P, x)
     cmd = np.empty(4)
     for k in range(4):
         cmd[k] = _clip(stick[k], P[P_ACT_MIN + k], P[P_ACT_MAX + k])
-    cmd[LONG] += d_long
-    cmd[LAT] += d_lat
-    cmd[PED] += d_ped
+    cmd[LONG] += scas.d_long
+    cmd[LAT] += scas.d_lat
+    cmd[PED] += scas.d_ped
     for k in range(4):
         cmd[k] = _clip(cmd[k], P[P_ACT_MIN + k], P[P_ACT_MAX + k])
     return cmd
@@ -391,11 +440,11 @@ def derivatives_compiled(x, stick, P):
     act_coll = x[I_ACT_COLL]
     act_ped = x[I_ACT_PED]
 
-    fx, fy, fz, La, Ma, Na = aero_accelerations(P, u, v, w, p, qr, r)
-    nx, ny, nz, fy_tr, Lc, Mc, Nc = control_accelerations(P, a1, b1, act_coll, act_ped)
-    fx += a_T * nx
-    fy += a_T * ny + fy_tr
-    fz += a_T * nz
+    aero = aero_accelerations(P, u, v, w, p, qr, r)
+    ctrl = control_accelerations(P, a1, b1, act_coll, act_ped)
+    fx = aero.fx + a_T * ctrl.nx
+    fy = aero.fy + (a_T * ctrl.ny + ctrl.fy_tr)
+    fz = aero.fz + a_T * ctrl.nz
 
     # Translational: p_dot = v_W; v_dot = R f_B + g e_D
     xdot[I_PN] = vN
@@ -418,7 +467,7 @@ def derivatives_compiled(x, stick, P):
     g0 = qr * Ip2 - r * Ip1
     g1 = r * Ip0 - p * Ip2
     g2 = p * Ip1 - qr * Ip0
-    alpha = (La + Lc, Ma + Mc, Na + Nc)
+    alpha = (aero.L + ctrl.L, aero.M + ctrl.M, aero.N + ctrl.N)
     for k in range(3):
         xdot[I_OMEGA + k] = alpha[k] - (
             P[P_IINV + 3 * k] * g0 + P[P_IINV + 3 * k + 1] * g1 + P[P_IINV + 3 * k + 2] * g2
@@ -489,8 +538,8 @@ def scas_output(params: HelicopterParams, x) -> np.ndarray:
     The actuators are driven towards clip(clip(stick) + scas_output(x)); an autopilot that
     wants the actuators at s flies the stick s - scas_output(x).
     """
-    d_long, d_lat, d_ped = scas_compiled(_P(params), _f64(x))
-    return np.array([d_long, d_lat, 0.0, d_ped])
+    scas = scas_compiled(_P(params), _f64(x))
+    return np.array([scas.d_long, scas.d_lat, 0.0, scas.d_ped])
 
 
 def airspeed(x) -> float:
@@ -524,8 +573,8 @@ def cyclic_for_disc_tilt(params: HelicopterParams, a1: float, b1: float) -> tupl
 def aero_force_moment_B(params: HelicopterParams, v_air_B, omega_B=(0.0, 0.0, 0.0)):
     """(specific force in B, angular acceleration in B) of the stability-derivative
     aerodynamics and fuselage drag alone (no rotor thrust, no control moments)."""
-    fx, fy, fz, L, M, N = aero_accelerations(_P(params), *map(float, v_air_B), *map(float, omega_B))
-    return np.array([fx, fy, fz]), np.array([L, M, N])
+    a = aero_accelerations(_P(params), *map(float, v_air_B), *map(float, omega_B))
+    return np.array([a.fx, a.fy, a.fz]), np.array([a.L, a.M, a.N])
 
 
 def steady_specific_force_B(
@@ -536,9 +585,9 @@ def steady_specific_force_B(
     force for ``ped`` and the aerodynamic force for air velocity v_air_B."""
     P = _P(params)
     fa, _ = aero_force_moment_B(params, v_air_B)
-    nx, ny, nz, fy_tr, _, _, _ = control_accelerations(P, float(a1), float(b1), coll, ped)
+    c = control_accelerations(P, float(a1), float(b1), coll, ped)
     a_T = thrust_steady(P, float(coll))
-    return fa + np.array([a_T * nx, a_T * ny + fy_tr, a_T * nz])
+    return fa + np.array([a_T * c.nx, a_T * c.ny + c.fy_tr, a_T * c.nz])
 
 
 def steady_specific_force_W(

@@ -137,8 +137,8 @@ def trim(
     if np.any(act < lo) or np.any(act > hi):
         raise TrimError(f"trim at {speed_mps:.2f} m/s needs actuators {act} beyond the travel")
     x = _state(P, z, v_W, heading_rad, p_W)
-    d_long, d_lat, d_ped = scas_compiled(P, x)
-    stick = act - np.array([d_long, d_lat, 0.0, d_ped])
+    scas = scas_compiled(P, x)
+    stick = act - np.array([scas.d_long, scas.d_lat, 0.0, scas.d_ped])
     if np.any(stick < lo) or np.any(stick > hi):
         raise TrimError(f"trim at {speed_mps:.2f} m/s needs stick {stick} beyond the travel")
     xd = derivatives_compiled(x, stick, P)
