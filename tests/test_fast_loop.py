@@ -58,8 +58,8 @@ def test_commanded_body_acceleration_is_the_linear_law_through_the_kinematics():
     for _ in range(10):
         x = random_state(rng)
         att_c = rng.uniform(-0.3, 0.3, 3)
-        z3 = np.zeros(3)
-        wdes = fast_loop_core(P, MINV, x, att_c, z3, z3, 0.5, OMEGA, ZETA, 1.0).omega_dot_des_B
+        z3, wdes = np.zeros(3), np.full(3, np.nan)
+        fast_loop_core(P, MINV, x, att_c, z3, z3, 0.5, OMEGA, ZETA, 1.0, wdes)
         eta = quat_to_euler(x[SL_Q].copy())
         eta_d = np.array(euler_rates(eta[0], eta[1], *x[I_OMEGA : I_OMEGA + 3]))
         e = att_c - eta
@@ -82,10 +82,10 @@ def test_stick_produces_the_commanded_angular_acceleration_in_the_plant():
     for _ in range(20):
         x = random_state(rng)
         att_c = quat_to_euler(x[SL_Q].copy()) + rng.uniform(-0.05, 0.05, 3)
-        out = fast_loop_core(
-            P, MINV, x, att_c, np.zeros(3), np.zeros(3), x[I_ACT + 2], OMEGA, ZETA, 1.0
+        wdes = np.full(3, np.nan)
+        stick = fast_loop_core(
+            P, MINV, x, att_c, np.zeros(3), np.zeros(3), x[I_ACT + 2], OMEGA, ZETA, 1.0, wdes
         )
-        stick = out.stick
         assert np.all(np.abs(stick[[0, 1, 3]]) < 1.0)  # not clipped in this test
         scas = scas_compiled(P, x)
         act = stick + np.array([scas.d_long, scas.d_lat, 0.0, scas.d_ped])
@@ -93,7 +93,7 @@ def test_stick_produces_the_commanded_angular_acceleration_in_the_plant():
         x[I_A1] = H.long_gain_rad * act[0]
         x[I_B1] = H.lat_gain_rad * act[1]
         xd = derivatives_compiled(x, stick, P)
-        np.testing.assert_allclose(xd[SL_OMEGA], out.omega_dot_des_B, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(xd[SL_OMEGA], wdes, rtol=1e-9, atol=1e-9)
 
 
 def test_lag_lead_command_by_hand():
@@ -120,7 +120,8 @@ def test_lag_compensation_drives_the_plant_chain_as_designed(n):
         att_c = quat_to_euler(x[SL_Q].copy()) + rng.uniform(-0.005, 0.005, 3)
         z3 = np.zeros(3)
         coll = x[I_ACT + 2]
-        s1, _ = fast_loop_core(P, MINV, x, att_c, z3, z3, coll, OMEGA, ZETA, 1.0)
+        w3 = np.empty(3)
+        s1 = fast_loop_core(P, MINV, x, att_c, z3, z3, coll, OMEGA, ZETA, 1.0, w3)
         d = np.array(scas_compiled(P, x))
         z_w = s1[[0, 1, 3]] + d  # wanted steady actuator positions (stick + SCAS)
         # actuators and disc near (not at) where that wants them; this does not change z_w
@@ -128,9 +129,9 @@ def test_lag_compensation_drives_the_plant_chain_as_designed(n):
             x[I_ACT + ch] = z_w[i] + rng.uniform(-0.02, 0.02)
         x[I_A1] = H.long_gain_rad * (z_w[0] + rng.uniform(-0.02, 0.02))
         x[I_B1] = H.lat_gain_rad * (z_w[1] + rng.uniform(-0.02, 0.02))
-        s1b, _ = fast_loop_core(P, MINV, x, att_c, z3, z3, coll, OMEGA, ZETA, 1.0)
+        s1b = fast_loop_core(P, MINV, x, att_c, z3, z3, coll, OMEGA, ZETA, 1.0, w3)
         np.testing.assert_allclose(s1b, s1, atol=1e-12)
-        sn, _ = fast_loop_core(P, MINV, x, att_c, z3, z3, coll, OMEGA, ZETA, n)
+        sn = fast_loop_core(P, MINV, x, att_c, z3, z3, coll, OMEGA, ZETA, n, w3)
         assert np.all(np.abs(sn[[0, 1, 3]]) < 1.0)  # not clipped in this test
         xd = derivatives_compiled(x, sn, P)
         for ch, (gain, i_tilt) in gains.items():

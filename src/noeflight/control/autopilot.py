@@ -250,7 +250,7 @@ class Autopilot:
             self.fast_rate_cmd_rad_s,
             self.fast_acc_cmd_rad_s2,
         )
-        out = fast_loop_core(
+        self.stick = fast_loop_core(
             self._P,
             self._Minv,
             x,
@@ -261,10 +261,9 @@ class Autopilot:
             p.fast_omega_rad_s,
             p.fast_zeta,
             p.lag_speedup,
+            self.omega_dot_des_B,
         )
-        self.stick = out.stick
-        self.omega_dot_des_B = out.omega_dot_des_B
-        return out.stick
+        return self.stick
 
     def update(self, tick: int, x: np.ndarray, cmd: PathCommand) -> np.ndarray:
         """Run whichever loops are due at base tick ``tick``; returns the stick to hold."""

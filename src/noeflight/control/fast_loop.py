@@ -102,13 +102,6 @@ class EulerRates(NamedTuple):
     psi_dot: float
 
 
-class FastLoopOutput(NamedTuple):
-    """What ``fast_loop_core`` returns."""
-
-    stick: np.ndarray  # [long, lat, coll, ped], clipped to the travel
-    omega_dot_des_B: np.ndarray  # the wanted body angular acceleration (step 2), rad/s^2
-
-
 @njit(cache=True)
 def euler_of_state(x):
     qw, qx, qy, qz = x[I_QW], x[I_QX], x[I_QY], x[I_QZ]
@@ -181,12 +174,15 @@ def lag_lead_command(z_w, z, act, tau_z, tau_a, n):
 
 
 @njit(cache=True)
-def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, lag_n):
+def fast_loop_core(
+    P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, lag_n, omega_dot_des_B
+):
     """Stick [long, lat, coll, ped] for attitude command att_c = (phi, theta, psi), Euler-rate
     and Euler-acceleration feed-forward rate_c and acc_c, collective stick coll_cmd;
     ``lag_n`` the speed-up of the compensated actuator and flapping lags (step 4;
-    1 = uncompensated). Also returns the wanted body angular acceleration (for logs and
-    tests)."""
+    1 = uncompensated). The wanted body angular acceleration of step 2 (rad/s^2) is written
+    into ``omega_dot_des_B`` (3,), for logs and tests. (An output array, not a returned tuple:
+    the stick alone crosses back into Python at 100 Hz, as cheaply as one array can.)"""
     att = euler_of_state(x)
     phi = att.phi
     theta = att.theta
@@ -274,8 +270,7 @@ def fast_loop_core(P, Minv, x, att_c, rate_c, acc_c, coll_cmd, omega_f, zeta_f, 
     stick[LAT] = _clip(act_lat - scas.d_lat, P[hp.P_ACT_MIN + LAT], P[hp.P_ACT_MAX + LAT])
     stick[COLL] = _clip(coll_cmd, P[hp.P_ACT_MIN + COLL], P[hp.P_ACT_MAX + COLL])
     stick[PED] = _clip(act_ped - scas.d_ped, P[hp.P_ACT_MIN + PED], P[hp.P_ACT_MAX + PED])
-    wdes = np.empty(3)
-    wdes[0] = wd0
-    wdes[1] = wd1
-    wdes[2] = wd2
-    return FastLoopOutput(stick, wdes)
+    omega_dot_des_B[0] = wd0
+    omega_dot_des_B[1] = wd1
+    omega_dot_des_B[2] = wd2
+    return stick
