@@ -23,6 +23,7 @@ Measured per call on a fig6 flight (``benchmarks/bench_guidance.py`` prints the 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -80,13 +81,18 @@ def corridor_clear(
     return True
 
 
+class FreeLength(NamedTuple):
+    """What ``corridor_free_length`` returns."""
+
+    found: bool  # some bin is in the corridor ahead
+    length_m: float  # the minimum of along - sqrt(w^2 - cross^2) over those bins (inf if none)
+
+
 @njit(cache=True, nogil=True)
 def corridor_free_length(
     bearing, rng, max_range, path_bearing, half_width, half_width_sq, ahead_cos
 ):
-    """Minimum over the hit bins of along - sqrt(w^2 - cross^2); ``max_range`` when none.
-
-    Returns (found, minimum)."""
+    """Minimum over the hit bins of along - sqrt(w^2 - cross^2) (``FreeLength``)."""
     found = False
     best = np.inf
     for k in range(rng.shape[0]):
@@ -101,7 +107,7 @@ def corridor_free_length(
             if not found or x < best:
                 best = x
             found = True
-    return found, best
+    return FreeLength(found, best)
 
 
 @njit(cache=True, nogil=True)

@@ -157,12 +157,12 @@ def corridor_free_length(rmap: RangeMap, bearing_rad: float, half_width_m: float
     if arrays is None:
         return _corridor_free_length_numpy(rmap, bearing_rad, half_width_m)
     w = float(half_width_m)
-    found, x_min = _kernels.corridor_free_length(
+    free = _kernels.corridor_free_length(
         *arrays, float(rmap.max_range_m), float(bearing_rad), w, w**2, _AHEAD_COS
     )
-    if not found:
+    if not free.found:
         return float(rmap.max_range_m)
-    return float(max(0.0, min(float(x_min), rmap.max_range_m)))
+    return float(max(0.0, min(float(free.length_m), rmap.max_range_m)))
 
 
 def _corridor_free_length_numpy(rmap: RangeMap, bearing_rad: float, half_width_m: float) -> float:

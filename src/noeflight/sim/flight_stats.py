@@ -118,7 +118,7 @@ def gather_tick(acc, x, a_c, tkind, tfp, twaves, tgrid, skid_below_m, route_w, s
         acc[FS_DISTANCE] += math.hypot(pn - acc[FS_PREV_N], pe - acc[FS_PREV_E])
     acc[FS_PREV_N] = pn
     acc[FS_PREV_E] = pe
-    ground, _, _ = terrain_eval(tkind, tfp, twaves, tgrid, pn, pe)
+    ground = terrain_eval(tkind, tfp, twaves, tgrid, pn, pe).h
     agl = h - ground
     acc[FS_TICKS] += 1.0
     acc[FS_AGL_SUM] += agl

@@ -164,7 +164,8 @@ def terrain_foot(kind, fp, waves, grid, x, out):
     qe = x[1]
     xh = -x[2]
     for _ in range(GN_MAX_ITER):
-        h, gn, ge = terrain_eval(kind, fp, waves, grid, qn, qe)
+        t = terrain_eval(kind, fp, waves, grid, qn, qe)
+        h, gn, ge = t.h, t.dh_dn, t.dh_de
         rn = qn - x[0]
         re = qe - x[1]
         rh = h - xh
@@ -181,13 +182,13 @@ def terrain_foot(kind, fp, waves, grid, x, out):
         qe -= se
         if sn * sn + se * se < GN_TOL_M * GN_TOL_M:
             break
-    h, gn, ge = terrain_eval(kind, fp, waves, grid, qn, qe)
+    h = terrain_eval(kind, fp, waves, grid, qn, qe).h
     out[0], out[1], out[2] = qn, qe, -h
 
 
 @njit(cache=True)
 def _terrain_gap(kind, fp, waves, grid, x):
-    h, _, _ = terrain_eval(kind, fp, waves, grid, x[0], x[1])
+    h = terrain_eval(kind, fp, waves, grid, x[0], x[1]).h
     return -x[2] - h
 
 
@@ -250,7 +251,8 @@ def core_terrain_distance(core, kind, fp, waves, grid):
                 best_gap = g
                 x[0], x[1], x[2] = s[0], s[1], s[2]
     # the lowest point against the local normal (conditional-gradient start)
-    h, gn, ge = terrain_eval(kind, fp, waves, grid, x[0], x[1])
+    t = terrain_eval(kind, fp, waves, grid, x[0], x[1])
+    gn, ge = t.dh_dn, t.dh_de
     w = math.sqrt(1.0 + gn * gn + ge * ge)
     nv[0], nv[1], nv[2] = -gn / w, -ge / w, -1.0 / w  # terrain normal, up (NED)
     for i in range(3):

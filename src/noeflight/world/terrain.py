@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -58,11 +59,19 @@ class TerrainRepr:
     grid: np.ndarray
 
 
+class TerrainSample(NamedTuple):
+    """The terrain at one point (what ``terrain_eval`` returns)."""
+
+    h: float  # height, up, m
+    dh_dn: float  # its gradient
+    dh_de: float
+
+
 @njit(cache=True)
 def terrain_eval(kind, fp, waves, grid, n, e):
     """Height (up, m) and its gradient (dh/dn, dh/de) at one point."""
     if kind == KIND_FLAT:
-        return fp[0], 0.0, 0.0
+        return TerrainSample(fp[0], 0.0, 0.0)
     if kind == KIND_HILLS:
         h = fp[0]
         hn = 0.0
@@ -76,7 +85,7 @@ def terrain_eval(kind, fp, waves, grid, n, e):
             s = -a * math.sin(arg)
             hn += s * kn
             he += s * ke
-        return h, hn, he
+        return TerrainSample(h, hn, he)
     # KIND_GRID: bilinear on cell centres n0 + i*dn, e0 + j*de, clamped outside
     ni = grid.shape[0]
     nj = grid.shape[1]
@@ -109,16 +118,16 @@ def terrain_eval(kind, fp, waves, grid, n, e):
     h = (z00 * (1 - fu) + z10 * fu) * (1 - fv) + (z01 * (1 - fu) + z11 * fu) * fv
     hu = (z10 - z00) * (1 - fv) + (z11 - z01) * fv
     hv = (z01 - z00) * (1 - fu) + (z11 - z10) * fu
-    return h, hu * du, hv * dv
+    return TerrainSample(h, hu * du, hv * dv)
 
 
 @njit(cache=True)
 def _eval_many(kind, fp, waves, grid, n, e, out_h, out_hn, out_he):
     for i in range(n.shape[0]):
-        h, hn, he = terrain_eval(kind, fp, waves, grid, n[i], e[i])
-        out_h[i] = h
-        out_hn[i] = hn
-        out_he[i] = he
+        s = terrain_eval(kind, fp, waves, grid, n[i], e[i])
+        out_h[i] = s.h
+        out_hn[i] = s.dh_dn
+        out_he[i] = s.dh_de
 
 
 class Terrain:

@@ -90,7 +90,7 @@ def _grid_error(kind, fp, waves, grid, n, e, z):
                     pn = (2 * n[i] + n[i + 1]) / 3.0
                     pe = (e[j] + 2 * e[j + 1]) / 3.0
                     zm = (z00 + z11 + z01) / 3.0
-                h, _, _ = terrain_eval(kind, fp, waves, grid, pn, pe)
+                h = terrain_eval(kind, fp, waves, grid, pn, pe).h
                 err = abs(h - zm)
                 if err > worst:
                     worst = err
@@ -102,7 +102,7 @@ def _surface_many(n, e, kind, fp, waves, grid, prims, cell_start, cell_items, gp
     nn = int(gp[3])
     ne = int(gp[4])
     for q in range(n.shape[0]):
-        h, _, _ = terrain_eval(kind, fp, waves, grid, n[q], e[q])
+        h = terrain_eval(kind, fp, waves, grid, n[q], e[q]).h
         i = min(max(int(math.floor((n[q] - gp[0]) / gp[2])), 0), nn - 1)
         j = min(max(int(math.floor((e[q] - gp[1]) / gp[2])), 0), ne - 1)
         c = i * ne + j
