@@ -76,13 +76,13 @@ SL_ACT = slice(I_ACT, I_ACT + 4)
 # The lagged states after the rigid body: rotor (a_T, a1, b1) and actuators
 SL_LAGGED = slice(I_AT, N_STATE)
 
-# Stick / actuator channel indices
-LONG = 0
-LAT = 1
-COLL = 2
-PED = 3
-N_STICK = 4
+# Stick / actuator channels, in the order of every stick vector; the indices made from it
 STICK_NAMES = ("long", "lat", "coll", "ped")
+LONG = STICK_NAMES.index("long")
+LAT = STICK_NAMES.index("lat")
+COLL = STICK_NAMES.index("coll")
+PED = STICK_NAMES.index("ped")
+N_STICK = len(STICK_NAMES)
 
 
 def _check_layout() -> None:
