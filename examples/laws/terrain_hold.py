@@ -30,6 +30,7 @@ import numpy as np
 from noeflight.control.command import PathCommand
 from noeflight.guidance.altitude_profile import terrain_along_path
 from noeflight.guidance.guidance import GuidanceOutput
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.reference_point import PreparedRoute, reference_point
 from noeflight.guidance.safe_speed import safe_speed
 from noeflight.protocols import LawSetup
@@ -65,7 +66,7 @@ class TerrainHold:
 
     def reset(self) -> None:
         self._progress_m = 0.0
-        self._mode: str | None = None
+        self._mode: Mode | None = None
 
     def update(self, p_W, v_W, psi_rad: float, database) -> GuidanceOutput:
         S, P, G = self.setup, self.p, self.g
@@ -94,7 +95,7 @@ class TerrainHold:
         room = float(s[blocked[0]]) if len(blocked) else math.inf
         v_d = safe_speed(room, S.speed_mps, G.stop_decel_mps2, G.stop_reaction_s, G.stop_margin_m)
         climbing = float(h_ter.max()) - float(h_ter[0]) > G.obstacle_rise_m
-        mode = "contour" if climbing else "direct"
+        mode = Mode.CONTOUR if climbing else Mode.DIRECT
         events: tuple[tuple[str, str], ...] = ()
         if mode != self._mode:
             events = ((mode, f"hold {h_skids:.1f} m, room {room:.0f} m"),)

@@ -53,11 +53,12 @@ if TYPE_CHECKING:
 class GuidanceLaw(Protocol):
     """A guidance law: one ``PathCommand`` (inside a ``GuidanceOutput``) per guidance cycle.
 
-    The output's ``mode`` is one of the decision kinds of docs/spec/cli.md (``direct``,
-    ``turn_left``, ``turn_right``, ``hover_turn``, ``contour``): it is the log's ``mode``
-    column. Its ``events`` are ``(kind, detail)`` pairs the loop adds to the flight's events
-    (the built-in laws emit one at each change of mode). The safety layer limits the command
-    afterwards, whatever the law: a user's law is as safe as the paper's.
+    The output's ``mode`` is a ``noeflight.guidance.modes.Mode``, one of the decision kinds of
+    docs/spec/cli.md (``direct``, ``turn_left``, ``turn_right``, ``hover_turn``, ``contour``):
+    it is the log's ``mode`` column. Its ``events`` are ``(kind, detail)`` pairs the loop adds
+    to the flight's events (the built-in laws emit one at each change of mode). The safety
+    layer limits the command afterwards, whatever the law: a user's law is as safe as the
+    paper's.
     """
 
     def reset(self) -> None:
