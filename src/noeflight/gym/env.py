@@ -59,7 +59,7 @@ from noeflight.sensing.true_map import TrueMapSensor
 from noeflight.sim.loop import FlightSetup, GuidanceTick, flight_cycles, prepare
 from noeflight.sim.outcome import Outcome
 from noeflight.sim.result import FlightResult
-from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.state import I_RATE_R, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
 FAMILY_PREFIX = "family:"  # an episode source "family:walls" is every scene of that family
@@ -303,7 +303,7 @@ class NoeEnv(gym.Env):
                 np.float32
             ),
             "attitude_rad": np.clip(euler[:2], -math.pi, math.pi).astype(np.float32),
-            "yaw_rate_radps": one(float(x[SL_OMEGA][2]), -R, R),
+            "yaw_rate_radps": one(float(x[I_RATE_R]), -R, R),
             "height_above_database_m": one(h_db, -H, H),
             "seen_fraction": one(self._seen_fraction(db, situ.p_ne), 0.0, 1.0),
         }

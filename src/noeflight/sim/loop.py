@@ -63,7 +63,7 @@ from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.vehicle.plant import start_plant
-from noeflight.vehicle.state import I_PD, I_PE, I_PN, SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.state import I_PD, I_PE, I_PN, I_VD, I_VE, I_VN, SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
 # The sensor-noise stream: a spawn key far from the world's children (0, 1, ... one per
@@ -712,7 +712,7 @@ def _diverged_code(x, att_limit, speed_limit) -> bool:
     euler = quat_to_euler(x[SL_Q])
     if abs(euler[0]) > att_limit or abs(euler[1]) > att_limit:
         return True
-    v0, v1, v2 = x[SL_V][0], x[SL_V][1], x[SL_V][2]
+    v0, v1, v2 = x[I_VN], x[I_VE], x[I_VD]
     return math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > speed_limit
 
 
