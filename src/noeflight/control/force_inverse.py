@@ -64,8 +64,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.control.fast_loop import EulerAngles
 from noeflight.vehicle import params as hp
 from noeflight.vehicle.model import aero_accelerations

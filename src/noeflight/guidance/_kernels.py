@@ -26,7 +26,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from noeflight._jit import njit
 
 _TWO_PI = 2.0 * math.pi
 

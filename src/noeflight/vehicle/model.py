@@ -43,8 +43,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.frames import quat_derivative, quat_to_dcm
 from noeflight.rates import SimParams
 from noeflight.vehicle import params as hp

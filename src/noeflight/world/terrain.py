@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from noeflight._jit import njit
 
 # Numeric kind codes for compiled code
 KIND_FLAT = 0

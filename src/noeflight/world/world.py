@@ -20,8 +20,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from embreex import rtcore_scene as _rtcs
 from embreex.mesh_construction import TriangleMesh
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.scenario.schema import PRIOR_POSTING_M
 from noeflight.sensing.params import RAY_CASTERS, SensorParams
 from noeflight.world import clearance as C
