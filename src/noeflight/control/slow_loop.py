@@ -14,6 +14,7 @@ handles as its hover case.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from noeflight._jit import njit
 from noeflight.control.envelope import envelope_core
@@ -21,6 +22,23 @@ from noeflight.control.envelope import envelope_core
 # ||Delta r_H|| (m) below which Eq. (1) has no direction: a millimetre is far below any
 # position resolution that matters to the path.
 DELTA_R_ZERO_M = 1e-3
+
+
+class SlowLoopCore(NamedTuple):
+    """What ``slow_loop_core`` returns (floats, W north-east-down; numba builds it by field)."""
+
+    v_Hd_n: float  # desired horizontal velocity (Eq. 1), m/s
+    v_Hd_e: float
+    v_zd: float  # desired vertical velocity, down (Eq. 2), m/s
+    a_Hd_n: float  # desired acceleration (Eqs. 3-4), m/s^2
+    a_Hd_e: float
+    a_zd: float
+    a_Hc_n: float  # commanded acceleration after the envelope (Eq. 5), m/s^2
+    a_Hc_e: float
+    a_zc: float
+    k: float  # speed scale of Eq. (9)
+    case: int  # an EnvelopeCase value
+    v_H_max: float  # Eq. (13), m/s
 
 
 @njit(cache=True)
@@ -46,10 +64,7 @@ def slow_loop_core(
     v_down_max: float,
     stop_fraction: float,
 ):
-    """Eqs. (1)-(4) and the envelope on floats.
-
-    Returns (v_Hd_n, v_Hd_e, v_zd, a_Hd_n, a_Hd_e, a_zd, a_Hc_n, a_Hc_e, a_zc, k, case, V_Hmax).
-    """
+    """Eqs. (1)-(4) and the envelope on floats."""
     dr_n = end_n - p_n
     dr_e = end_e - p_e
     dr = math.hypot(dr_n, dr_e)
@@ -77,20 +92,18 @@ def slow_loop_core(
         v_lim = min(v_lim, max(v_down_max - v_zd, 0.0))
         if k_r * e_z > k_v * v_lim:
             a_zd = k_v * (v_zd + v_lim - v_z) - g
-    a_Hc_n, a_Hc_e, a_zc, k, case, v_H_max = envelope_core(
-        a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max
-    )
-    return (
-        v_Hd_n,
-        v_Hd_e,
-        v_zd,
-        a_Hd_n,
-        a_Hd_e,
-        a_zd,
-        a_Hc_n,
-        a_Hc_e,
-        a_zc,
-        k,
-        case,
-        v_H_max,
+    env = envelope_core(a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max)
+    return SlowLoopCore(
+        v_Hd_n=v_Hd_n,
+        v_Hd_e=v_Hd_e,
+        v_zd=v_zd,
+        a_Hd_n=a_Hd_n,
+        a_Hd_e=a_Hd_e,
+        a_zd=a_zd,
+        a_Hc_n=env.a_Hc_n,
+        a_Hc_e=env.a_Hc_e,
+        a_zc=env.a_zc,
+        k=env.k,
+        case=env.case,
+        v_H_max=env.v_H_max,
     )

@@ -17,6 +17,7 @@ _EXPORTS = {
     "ContourOnlyGuidance": "noeflight.guidance.guidance",
     "Guidance": "noeflight.guidance.guidance",
     "GuidanceOutput": "noeflight.guidance.base",
+    "Mode": "noeflight.guidance.modes",
     "make_guidance": "noeflight.guidance.guidance",
     "KNOWN_LAWS": "noeflight.guidance.params",
     "GuidanceParams": "noeflight.guidance.params",

@@ -21,6 +21,7 @@ from noeflight.guidance.altitude_profile import (
     altitude_command,
     terrain_along_path,
 )
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.path_selection import Selection
 from noeflight.guidance.range_map import RangeMap
@@ -32,7 +33,7 @@ from noeflight.vehicle.geometry import BodyShape
 @dataclass(frozen=True)
 class GuidanceOutput:
     command: PathCommand
-    mode: str  # "direct" | "turn_left" | "turn_right" | "hover_turn" | "contour"
+    mode: Mode
     reference_ne: tuple[float, float]
     path_end_ne: tuple[float, float]
     safe_speed_mps: float  # the speed limit in force (V_d = min(nominal, this))
@@ -83,7 +84,7 @@ class _GuidanceBase:
     def reset(self) -> None:
         self._progress_m = 0.0
         self._h_low_prev: float | None = None
-        self._mode: str | None = None
+        self._mode: Mode | None = None
 
     # ---- shared pieces ----
     def _prepared_route(self) -> PreparedRoute:
@@ -185,11 +186,11 @@ class _GuidanceBase:
         self._h_low_prev = alt.h_low_cmd_m
         return v_d, alt
 
-    def _mode_events(self, mode: str, detail: str) -> tuple[tuple[str, str], ...]:
+    def _mode_events(self, mode: Mode, detail: str) -> tuple[tuple[str, str], ...]:
         events: list[tuple[str, str]] = []
         if mode != self._mode:
             events.append((mode, detail))
-            if mode == "hover_turn":
+            if mode == Mode.HOVER_TURN:
                 events.append(("pilot_alert", "no clear path: hover-and-turn " + detail))
         self._mode = mode
         return tuple(events)

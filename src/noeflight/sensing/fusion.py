@@ -31,8 +31,8 @@ Data of equal quality meet exactly as in the paper: the max rule between confirm
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from noeflight._jit import njit
 from noeflight.sensing.frame import SensorFrame
 from noeflight.sensing.params import FusionParams
 

@@ -46,6 +46,7 @@ from noeflight.control.autopilot import Autopilot
 from noeflight.control.command import PathCommand
 from noeflight.frames import quat_to_dcm, quat_to_euler
 from noeflight.guidance.guidance import make_guidance
+from noeflight.guidance.modes import Mode
 from noeflight.guidance.reference_point import PreparedRoute
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.rates import RateSchedule
@@ -66,7 +67,7 @@ from noeflight.units import RAD_TO_DEG
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.vehicle.plant import PlantStart, start_plant
-from noeflight.vehicle.state import SL_OMEGA, SL_P, SL_Q, SL_V
+from noeflight.vehicle.state import I_PD, I_PE, I_PN, I_VD, I_VE, I_VN, SL_OMEGA, SL_P, SL_Q, SL_V
 from noeflight.world.build import build_world
 
 # The sensor-noise stream: a spawn key far from the world's children (0, 1, ... one per
@@ -474,7 +475,7 @@ class _FlightLoop:
         self.snapshots: list[Snapshot] = []
         self.snap_i = 0
         self.decisions = 0
-        self.mode_ticks: dict[str, int] = {}
+        self.mode_ticks: dict[Mode, int] = {}
         columns = NUMERIC_COLUMNS + (AUTOPILOT_COLUMNS if s.log_autopilot else ())
         self.rec = Recorder(self.n_ticks // sched.periods["log"] + 2, columns)
         state_columns = _STATE_COLUMNS + (AUTOPILOT_COLUMNS if s.log_autopilot else ())
@@ -524,7 +525,7 @@ class _FlightLoop:
         """The database recentred on the helicopter (its shifts are events), then the frame's
         points fused and the free space along its rays carved (Sec. III.C)."""
         db = self.s.database
-        for sh in db.recenter((x[0], x[1])):
+        for sh in db.recenter((x[I_PN], x[I_PE])):
             self.events.append(Event(t, "database_shift", _shift_detail(sh)))
         if frame is not None:
             db.fuse(frame.points_W)
@@ -571,13 +572,13 @@ class _FlightLoop:
     def _integrate(self, k: int, t: float, x: np.ndarray, stick, gout) -> np.ndarray:
         """One base tick of the plant with the stick held; the tick counted in the mode in
         force (summary mode_time_s) and the [[gate]] crossings of the tick (sim/gates.py)."""
-        x_prev0, x_prev1, x_prev2 = x[0], x[1], x[2]
+        x_prev0, x_prev1, x_prev2 = x[I_PN], x[I_PE], x[I_PD]
         x = self.s.helicopter.step(stick, self.dt)
         if k < self.n_ticks:
             mode = gout.mode
             self.mode_ticks[mode] = self.mode_ticks.get(mode, 0) + 1
         if self.gates:
-            self.gates.step(t, self.dt, x_prev0, x_prev1, -x_prev2, x[0], x[1], -x[2])
+            self.gates.step(t, self.dt, x_prev0, x_prev1, -x_prev2, x[I_PN], x[I_PE], -x[I_PD])
         return x
 
     def _judge_start(self, x: np.ndarray):
@@ -601,7 +602,7 @@ class _FlightLoop:
         tr = self.tr
         gather_tick(self.acc, x, self.s.autopilot.a_c_W, tr.kind, tr.fp, tr.waves, tr.grid,
                     self.skid, self.route_w, self.s_cum, self.window)  # fmt: skip
-        dn, de = x[0] - self.goal[0], x[1] - self.goal[1]
+        dn, de = x[I_PN] - self.goal[0], x[I_PE] - self.goal[1]
         if dn * dn + de * de <= self.goal_r2 and self.acc[FS_PROGRESS] >= self.progress_goal:
             return Outcome.REACHED, Outcome.REACHED.message
         if k > self.n_ticks:
@@ -748,7 +749,7 @@ class _FlightLoop:
                 ap.wind_weight,
             ]
         if gout is None:
-            rec.append_values("direct", self._idx_state, row)
+            rec.append_values(Mode.DIRECT, self._idx_state, row)
             return
         ref_n, ref_e = gout.reference_ne
         end_n, end_e = gout.path_end_ne
@@ -831,7 +832,7 @@ def _diverged_code(x, att_limit, speed_limit) -> bool:
     euler = quat_to_euler(x[SL_Q])
     if abs(euler[0]) > att_limit or abs(euler[1]) > att_limit:
         return True
-    v0, v1, v2 = x[SL_V][0], x[SL_V][1], x[SL_V][2]
+    v0, v1, v2 = x[I_VN], x[I_VE], x[I_VD]
     return math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > speed_limit
 
 

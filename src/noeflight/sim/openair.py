@@ -31,6 +31,7 @@ from noeflight.control.params import AutopilotParams
 from noeflight.control.path_feeder import PathFeeder, PathFeederParams
 from noeflight.frames import quat_to_euler
 from noeflight.guidance.base import GuidanceOutput
+from noeflight.guidance.modes import Mode
 from noeflight.scenario.load import scenario_from_dict
 from noeflight.sim.loop import flight_cycles, prepare
 from noeflight.sim.metrics import cross_track
@@ -40,7 +41,7 @@ from noeflight.units import KT_TO_MPS
 from noeflight.vehicle.model import Helicopter
 from noeflight.vehicle.params import HelicopterParams, generic_helicopter
 from noeflight.vehicle.plant import Plant, PlantStart, start_plant
-from noeflight.vehicle.state import SL_Q
+from noeflight.vehicle.state import I_PE, I_PN, SL_Q
 from noeflight.vehicle.trim import trim
 
 # The demonstration path: [north, east, h up] in metres. From a hover at 10 m, 150 m legs
@@ -88,7 +89,7 @@ def _output(cmd: PathCommand) -> GuidanceOutput:
     as the reference point, no decisions (no events)."""
     return GuidanceOutput(
         command=cmd,
-        mode="direct",
+        mode=Mode.DIRECT,
         reference_ne=cmd.end_ne,
         path_end_ne=cmd.end_ne,
         safe_speed_mps=cmd.speed_mps,
@@ -170,7 +171,7 @@ def _fly(
         "description": "open air: the autopilot fed a path over flat empty ground",
         "flight": {
             "speed_kt": DEMO_SPEED_KT,  # read by no open-air law: each sets its own speed
-            "start": [float(x0[0]), float(x0[1])],
+            "start": [float(x0[I_PN]), float(x0[I_PE])],
             "start_speed_kt": 0.0,
             "max_time_s": float(duration_s),
         },
@@ -229,7 +230,7 @@ def _fly_commands(
     if route_ne is not None:
         return _fly(start, _DrivenLaw(), duration_s, autopilot_params, route_ne, commands)
     psi = float(quat_to_euler(np.ascontiguousarray(start.x0[SL_Q]))[2])
-    n0, e0 = float(start.x0[0]), float(start.x0[1])
+    n0, e0 = float(start.x0[I_PN]), float(start.x0[I_PE])
     leg = ((n0, e0), (n0 + COMMAND_ROUTE_M * math.cos(psi), e0 + COMMAND_ROUTE_M * math.sin(psi)))
     log = _fly(start, _DrivenLaw(), duration_s, autopilot_params, leg, commands)
     del log["cross_track_m"]  # the distance from a route it does not follow
@@ -291,7 +292,7 @@ def fly_hover_turn(model: str = "generic", duration_s: float = 20.0) -> dict[str
     stop = PathFeederParams().stop_time_s
 
     def cmd(t, x):
-        d = math.hypot(x[0] - p0[0], x[1] - p0[1])
+        d = math.hypot(x[I_PN] - p0[0], x[I_PE] - p0[1])
         return PathCommand(
             end_ne=(p0[0], p0[1]), speed_mps=d / stop, gamma_rad=0.0, r_zd_m=p0[2],
             heading_rad=math.pi,
