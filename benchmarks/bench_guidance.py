@@ -25,6 +25,7 @@ from noeflight.guidance import altitude_profile as ap
 from noeflight.guidance import path_selection as ps
 from noeflight.guidance.range_map import RangeMap, _bin_bearings, compute_range_map, sector_layout
 from noeflight.sensing.database import InertialDatabase
+from noeflight.sensing.params import DatabaseParams
 from noeflight.vehicle.geometry import BodyShape
 
 N_CALLS = 200
@@ -132,7 +133,7 @@ def forest(seed: int = 7):
             out = np.where((n - tn) ** 2 + (e - te) ** 2 <= r * r, out + t, out)
         return out
 
-    return InertialDatabase(h, (0.0, 0.0))
+    return InertialDatabase(h, (0.0, 0.0), DatabaseParams())
 
 
 def main() -> None:

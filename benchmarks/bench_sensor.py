@@ -26,7 +26,7 @@ import numpy as np
 
 from noeflight.frames import euler_to_quat, quat_to_dcm
 from noeflight.sensing.database import InertialDatabase
-from noeflight.sensing.params import SensorParams
+from noeflight.sensing.params import DatabaseParams, SensorParams
 from noeflight.sensing.rangefinder import RangeSensor
 
 # the hand-built triangle scenes of the sensing tests (tests/triangle_scenes.py)
@@ -158,7 +158,7 @@ def main() -> None:
         sensor = RangeSensor(prm, world, np.random.default_rng(1), threads=threads)
         pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         t_frame, t_embree, t_fuse, n_pts = [], [], [], []
-        db = InertialDatabase(prior, (0.0, 0.0))
+        db = InertialDatabase(prior, (0.0, 0.0), DatabaseParams())
         for p_W, R in poses:
             # The same rays as the frame, handed to embreex directly.
             frame = sensor.scan(p_W, R)
@@ -215,7 +215,7 @@ def main() -> None:
     packet_vs_embreex(world, scene, poses, prm)
 
     # One database shift (copy of the overlap + the prior on the new strips), per direction.
-    db = InertialDatabase(prior, (50.0, 50.0))
+    db = InertialDatabase(prior, (50.0, 50.0), DatabaseParams())
     for name, step in (("north", (100.0, 0.0)), ("north-east", (100.0, 100.0))):
         t = []
         p = np.array([50.0, 50.0])

@@ -13,6 +13,7 @@ from noeflight.guidance.altitude_profile import (
 )
 from noeflight.guidance.params import GuidanceParams
 from noeflight.sensing.database import InertialDatabase
+from noeflight.sensing.params import DatabaseParams
 
 P = GuidanceParams()
 V = 7.7166  # 15 kt
@@ -24,7 +25,9 @@ TAN_G = P.max_climb_rate_mps / V
 
 
 def step_db():
-    return InertialDatabase(lambda n, e: np.where(np.asarray(n) >= STEP_N, STEP_H, 0.0), (0, 0))
+    return InertialDatabase(
+        lambda n, e: np.where(np.asarray(n) >= STEP_N, STEP_H, 0.0), (0, 0), DatabaseParams()
+    )
 
 
 def command_at(db, x, h_prev=None, dt=0.0, speed=V):
@@ -85,7 +88,9 @@ def test_flown_at_the_rate_limit_the_climb_clears_the_step_in_time():
 
 
 def test_descent_is_rate_limited_and_hover_uses_the_footprint_only():
-    db = InertialDatabase(lambda n, e: np.zeros_like(np.asarray(n, dtype=float)), (0, 0))
+    db = InertialDatabase(
+        lambda n, e: np.zeros_like(np.asarray(n, dtype=float)), (0, 0), DatabaseParams()
+    )
     dt = 0.1
     cmd = command_at(db, 0.0, h_prev=CLEAR + 10.0, dt=dt)
     assert cmd.h_low_cmd_m == pytest.approx(CLEAR + 10.0 - P.max_descent_rate_mps * dt)

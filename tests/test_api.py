@@ -15,6 +15,7 @@ import pytest
 
 import noeflight
 from noeflight.api import overrides_list, with_overrides
+from noeflight.control.params import AutopilotParams
 from noeflight.guidance.guidance import make_guidance
 from noeflight.guidance.params import KNOWN_LAWS
 from noeflight.protocols import GuidanceLaw, PendingFrame, Plant, RangeSensor
@@ -191,7 +192,14 @@ def test_the_built_in_parts_satisfy_the_protocols(setup):
     for law in KNOWN_LAWS:
         gp = sc.guidance_params()
         gp = dataclasses.replace(gp, law=law)
-        g = make_guidance(gp, setup.body, sc.route.waypoints, sc.flight.speed_mps, 3.0)
+        g = make_guidance(
+            gp,
+            setup.body,
+            sc.route.waypoints,
+            sc.flight.speed_mps,
+            3.0,
+            autopilot=AutopilotParams(),
+        )
         assert isinstance(g, GuidanceLaw), law
 
 

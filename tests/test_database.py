@@ -58,7 +58,7 @@ def prior_grid(prior, origin_ne):
 
 def test_reset_format_and_centre_subgrid():
     prior = BilinearPrior()
-    db = InertialDatabase(prior, (123.0, -47.0))
+    db = InertialDatabase(prior, (123.0, -47.0), DatabaseParams())
     assert db.heights.shape == (N, N) and db.heights.dtype == np.float32
     assert db.seen.shape == (N, N) and not db.seen.any()
     assert db.cell_m == 2.0
@@ -79,7 +79,7 @@ def test_reset_format_and_centre_subgrid():
 def test_shift_in_eight_directions_keeps_overlap_bit_exact(dn, de):
     prior = BilinearPrior()
     rng = np.random.default_rng(11)
-    db = InertialDatabase(prior, (50.0, 50.0))
+    db = InertialDatabase(prior, (50.0, 50.0), DatabaseParams())
     o0 = db.origin_ne
     assert o0 == (-300.0, -300.0)
     h_ref = db.heights
@@ -137,7 +137,7 @@ def test_long_random_sequence_of_shifts_against_a_global_reference():
     ref_h = ref_prior.copy()
     ref_s = np.zeros((G, G), dtype=bool)
     p = np.array([10.0, -20.0])
-    db = InertialDatabase(prior, p)
+    db = InertialDatabase(prior, p, DatabaseParams())
     n_shifts = 0
     moved = set()
     for _ in range(150):
@@ -181,7 +181,7 @@ def test_long_random_sequence_of_shifts_against_a_global_reference():
 
 
 def test_shift_detail_and_non_finite_position():
-    db = InertialDatabase(BilinearPrior(), (0.0, 0.0))
+    db = InertialDatabase(BilinearPrior(), (0.0, 0.0), DatabaseParams())
     (s,) = db.recenter((-150.0, 250.0))  # subgrid (-2, 2) from (0, 0)
     assert (s.north_subgrids, s.east_subgrids) == (-2, 2)
     assert s.detail() == {
@@ -195,7 +195,7 @@ def test_shift_detail_and_non_finite_position():
 
 def test_jump_beyond_the_window_refills_everything():
     prior = BilinearPrior()
-    db = InertialDatabase(prior, (0.0, 0.0))
+    db = InertialDatabase(prior, (0.0, 0.0), DatabaseParams())
     db.heights[:] = 99.0
     db.seen[:] = True
     (s,) = db.recenter((950.0, -20.0))  # 9 subgrids north, 1 west
@@ -211,7 +211,7 @@ def cell_point(db, i, j, h, fi=0.5, fj=0.5):
 
 def test_max_rule_and_seen_mask():
     prior = BilinearPrior()
-    db = InertialDatabase(prior, (0.0, 0.0))
+    db = InertialDatabase(prior, (0.0, 0.0), DatabaseParams())
     p0 = float(db.heights[10, 20])
     # First return in an unseen cell replaces the prior, even lower (the named interpretation).
     assert db.fuse(np.array([cell_point(db, 10, 20, p0 - 5.0)])) == 1
@@ -257,7 +257,7 @@ def test_literal_max_rule_against_prior():
 
 def test_fusion_matches_an_independent_scatter():
     prior = BilinearPrior()
-    db = InertialDatabase(prior, (0.0, 0.0))
+    db = InertialDatabase(prior, (0.0, 0.0), DatabaseParams())
     rng = np.random.default_rng(2)
     n0, e0 = db.origin_ne
     M = 20000
@@ -285,7 +285,7 @@ def test_fusion_matches_an_independent_scatter():
 
 def test_height_at_inside_and_outside():
     prior = BilinearPrior()
-    db = InertialDatabase(prior, (0.0, 0.0))
+    db = InertialDatabase(prior, (0.0, 0.0), DatabaseParams())
     db.heights[151, 152] = 42.0
     n0, e0 = db.origin_ne
     n = np.array([[n0 + 302.0, n0 + 303.9], [n0 - 1.0, n0 + 800.0]])
@@ -391,7 +391,7 @@ def test_flight_long_scans_match_the_true_highest_surface():
     sensor = RangeSensor(prm, w, np.random.default_rng(0))
     speed = 15 * 1852 / 3600  # 15 kt
     p0 = np.array([-80.0, 0.0])
-    db = InertialDatabase(w.prior, p0)
+    db = InertialDatabase(w.prior, p0, DatabaseParams())
     shifts = []
     n_frames = int(60 * prm.rate_hz)
     for k in range(n_frames):
@@ -485,7 +485,7 @@ def test_flight_over_the_real_world_matches_its_surface_height():
     sensor = RangeSensor(prm, w, np.random.default_rng(0))
     speed = 15 * 1852 / 3600
     p0 = np.array([-80.0, 0.0])
-    db = InertialDatabase(w.prior.height, p0)
+    db = InertialDatabase(w.prior.height, p0, DatabaseParams())
     R = quat_to_dcm(euler_to_quat(0.0, np.radians(-3.0), 0.0))
     n_shifts = 0
     for k in range(int(55 * prm.rate_hz)):

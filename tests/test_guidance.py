@@ -6,9 +6,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from noeflight.control.params import AutopilotParams
 from noeflight.guidance import ContourOnlyGuidance, Guidance, GuidanceParams, make_guidance
 from noeflight.guidance.safe_speed import climb_limited_speed, safe_speed, stopping_distance
 from noeflight.sensing.database import InertialDatabase
+from noeflight.sensing.params import DatabaseParams
 from noeflight.vehicle.geometry import BodyShape
 
 P = GuidanceParams()
@@ -37,7 +39,9 @@ def db_of(*boxes):
             out = np.where((n >= n0) & (n < n1) & (e >= e0) & (e < e1), top, out)
         return out
 
-    db = InertialDatabase(lambda n, e: np.zeros(np.broadcast(n, e).shape), (0.0, 0.0))
+    db = InertialDatabase(
+        lambda n, e: np.zeros(np.broadcast(n, e).shape), (0.0, 0.0), DatabaseParams()
+    )
     n_c, e_c = db.cell_centers()
     nn, ee = np.meshgrid(n_c, e_c, indexing="ij")
     db.heights[:] = h(nn, ee).astype(np.float32)
@@ -135,7 +139,9 @@ def test_same_inputs_same_outputs_after_reset():
 # ---------------------------------------------------------------- the "contour-only" law
 def test_contour_only_goes_straight_and_climbs_over():
     db = db_of((25, 35, -20, 20, 8.0))
-    g = make_guidance(replace(P, law="contour-only"), BODY, ROUTE, V, CLEAR)
+    g = make_guidance(
+        replace(P, law="contour-only"), BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams()
+    )
     assert isinstance(g, ContourOnlyGuidance)
     out = g.update(*state(), 0.0, db)
     assert out.mode == "contour"
@@ -146,9 +152,14 @@ def test_contour_only_goes_straight_and_climbs_over():
 
 
 def test_law_factory():
-    assert isinstance(make_guidance(P, BODY, ROUTE, V, CLEAR), Guidance)
+    assert isinstance(
+        make_guidance(P, BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams()), Guidance
+    )
     from noeflight.guidance.vfh import VfhGuidance
 
-    assert isinstance(make_guidance(replace(P, law="vfh"), BODY, ROUTE, V, CLEAR), VfhGuidance)
+    assert isinstance(
+        make_guidance(replace(P, law="vfh"), BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams()),
+        VfhGuidance,
+    )
     with pytest.raises(ValueError):
-        make_guidance(replace(P, law="nope"), BODY, ROUTE, V, CLEAR)
+        make_guidance(replace(P, law="nope"), BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams())

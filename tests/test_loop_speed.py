@@ -16,7 +16,7 @@ import pytest
 
 from noeflight.frames import euler_to_quat, quat_to_dcm
 from noeflight.sensing.database import InertialDatabase
-from noeflight.sensing.params import SensorParams
+from noeflight.sensing.params import DatabaseParams, SensorParams
 from noeflight.sensing.rangefinder import RangeSensor
 from noeflight.sim.loop import _diverged, _diverged_code
 from noeflight.sim.recorder import Recorder
@@ -93,7 +93,7 @@ def test_scalar_height_equals_vectorised_height():
     def prior(n, e):
         return 0.01 * np.asarray(n) - 0.02 * np.asarray(e) + 3.0
 
-    db = InertialDatabase(prior, (10.0, -20.0))
+    db = InertialDatabase(prior, (10.0, -20.0), DatabaseParams())
     rng = np.random.default_rng(1)
     pts = np.column_stack([rng.uniform(-100, 100, 60), rng.uniform(-100, 100, 60)])
     db.fuse(np.column_stack([pts, -rng.uniform(5, 15, 60)]))

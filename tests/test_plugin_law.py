@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 
 import noeflight
 from noeflight.cli import app
+from noeflight.control.params import AutopilotParams
 from noeflight.guidance.guidance import LawError, make_guidance, plugin_law
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.safe_speed import safe_speed
@@ -237,7 +238,7 @@ BODY = body_shape(generic_helicopter())
 
 def build(law: str = "terrain_hold:TerrainHold", params=None, route=((0, 0), (400, 0))):
     gp = GuidanceParams(law=law, params=params)
-    return make_guidance(gp, BODY, route, 7.72, 3.048)
+    return make_guidance(gp, BODY, route, 7.72, 3.048, autopilot=AutopilotParams())
 
 
 def test_make_guidance_builds_the_law_from_its_setup():

@@ -9,6 +9,7 @@ import pytest
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.range_map import compute_range_map
 from noeflight.sensing.database import InertialDatabase
+from noeflight.sensing.params import DatabaseParams
 
 P = GuidanceParams()
 HALF_DIAG = math.sqrt(2.0)  # of a 2 m cell: the map may be this much nearer than the truth
@@ -19,7 +20,9 @@ def db_of(height, prior=None):
     the prior ``prior(n, e)`` (default: flat ground at 0, so that everything standing on it
     was sensed)."""
     prior = prior if prior is not None else (lambda n, e: np.zeros(np.broadcast(n, e).shape))
-    db = InertialDatabase(lambda n, e: prior(np.asarray(n), np.asarray(e)), (0.0, 0.0))
+    db = InertialDatabase(
+        lambda n, e: prior(np.asarray(n), np.asarray(e)), (0.0, 0.0), DatabaseParams()
+    )
     n_c, e_c = db.cell_centers()
     nn, ee = np.meshgrid(n_c, e_c, indexing="ij")
     db.heights[:] = np.asarray(height(nn, ee), dtype=float).astype(np.float32)

@@ -13,6 +13,7 @@ from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.safe_speed import descent_limited_speed, safe_speed
 from noeflight.guidance.safety import SafetyLayer, occupy_body, tail_parts
 from noeflight.sensing.database import InertialDatabase
+from noeflight.sensing.params import DatabaseParams
 from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 
@@ -36,7 +37,9 @@ def layer(params=P):
 
 
 def flat_db(known=True):
-    db = InertialDatabase(lambda n, e: np.zeros(np.broadcast(n, e).shape), (0.0, 0.0))
+    db = InertialDatabase(
+        lambda n, e: np.zeros(np.broadcast(n, e).shape), (0.0, 0.0), DatabaseParams()
+    )
     if known:
         db.seen[:] = True
     return db

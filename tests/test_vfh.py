@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from noeflight.control.command import PathCommand
+from noeflight.control.params import AutopilotParams
 from noeflight.guidance.params import GuidanceParams
 from noeflight.guidance.vfh import (
     G_MPS2,
@@ -234,7 +235,14 @@ def test_vfh_guidance_gives_the_paper_guidance_output():
     )
     db = flat_db()
     wall(db, 121, 100 - 6, 100 + 16)
-    g = VfhGuidance(GuidanceParams(law="vfh"), body, [(0.0, 100.0), (200.0, 100.0)], 7.7, 3.0)
+    g = VfhGuidance(
+        GuidanceParams(law="vfh"),
+        body,
+        [(0.0, 100.0), (200.0, 100.0)],
+        7.7,
+        3.0,
+        autopilot=AutopilotParams(),
+    )
     p_W = np.array([100.0, 100.0, -4.5])
     out = g.update(p_W, np.array([0.0, 0.0, 0.0]), 0.0, db)
     assert isinstance(out.command, PathCommand)

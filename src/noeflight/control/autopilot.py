@@ -69,11 +69,11 @@ class Autopilot:
 
     def __init__(
         self,
-        params: AutopilotParams | None,
+        params: AutopilotParams,
         vehicle: HelicopterParams,
         base_rate_hz: float,
     ) -> None:
-        self.params = params if params is not None else AutopilotParams()
+        self.params = params
         self.vehicle = vehicle
         p = self.params
         if not (0.0 <= p.a_min_mps2 <= p.a_max_mps2):

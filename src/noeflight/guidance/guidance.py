@@ -234,12 +234,15 @@ def make_guidance(
     speed_mps: float,
     clearance_m: float,
     pilot: PilotParams | None = None,
-    autopilot: AutopilotParams | None = None,
+    *,
+    autopilot: AutopilotParams,
 ) -> GuidanceLaw:
     """The guidance for ``params.law``: "paper" -> ``Guidance``, "contour-only" ->
     ``ContourOnlyGuidance``, "vfh" -> ``noeflight.guidance.vfh.VfhGuidance`` (the baseline);
     an import path "package.module:ClassName" -> ``ClassName(LawSetup(...))`` with
-    ``params.params`` (the law's own parameters; its ``Params()`` defaults when None). The
+    ``params.params`` (the law's own parameters; its ``Params()`` defaults when None).
+    ``autopilot``: the scenario's autopilot parameters (required: VFH+'s turning circles and a
+    user's law read its envelope, and a silent default would hide the scenario's). The
     one place a law is built; every law's output then goes through the same safety layer
     (``guidance.safety``, applied by the closed loop)."""
     if params.law == "paper":
@@ -265,7 +268,7 @@ def make_guidance(
         route=tuple((float(n), float(e)) for n, e in route),
         speed_mps=float(speed_mps),
         clearance_m=float(clearance_m),
-        autopilot=autopilot if autopilot is not None else AutopilotParams(),
+        autopilot=autopilot,
         pilot=pilot,
     )
     law = cls(setup)

@@ -321,9 +321,10 @@ class VfhGuidance(_GuidanceBase):
         speed_mps: float,
         clearance_m: float,
         vfh: VfhParams | None = None,
-        autopilot: AutopilotParams | None = None,
+        *,
+        autopilot: AutopilotParams,
     ) -> None:
-        ap = autopilot if autopilot is not None else AutopilotParams()
+        ap = autopilot  # the scenario's: its bank limit sets VFH+'s turning circles
         self.vfh_params = vfh if vfh is not None else VfhParams()
         lat = G_MPS2 * math.tan(math.radians(ap.phi_max_deg))  # Eqs. (7), (12) at hover thrust
         self._avoider = VfhPlus(

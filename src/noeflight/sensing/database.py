@@ -193,10 +193,10 @@ class InertialDatabase:
         self,
         prior_height: PriorHeight,
         center_ne,
-        params: DatabaseParams | None = None,
+        params: DatabaseParams,
         prior_posting_m: float | None = None,
     ) -> None:
-        self.params = params if params is not None else DatabaseParams()
+        self.params = params  # the scenario's [database] table (required: no silent default)
         p = self.params
         self._prior = prior_height
         # The prior's post spacing, for its interpolation error (prior_error); None: exact.

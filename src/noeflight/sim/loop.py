@@ -68,7 +68,7 @@ from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.vehicle.plant import PlantStart, start_plant
 from noeflight.vehicle.state import I_PD, I_PE, I_PN, I_VD, I_VE, I_VN, SL_OMEGA, SL_P, SL_Q, SL_V
-from noeflight.world.build import build_world
+from noeflight.world.build import build_world, start_altitude_m
 
 # The sensor-noise stream: a spawn key far from the world's children (0, 1, ... one per
 # region), so adding a region never changes the noise and the noise never moves a tree.
@@ -197,8 +197,7 @@ def prepare(
     n0, e0 = (float(v) for v in scenario.flight.start)
     heading = scenario.initial_heading_rad()
     if start is None:
-        ground = _highest_ground_near(world, n0, e0, _body_extent(body))
-        h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
+        h0 = start_altitude_m(scenario, world, body)
         # The plant of vehicle.model in steady flight there at flight.start_speed_kt
         # (default: the nominal speed; vehicle/plant.py); the autopilot inverts its model
         # (the generic data sheet, or the one identified from JSBSim).
@@ -849,18 +848,6 @@ def _diverged(x: np.ndarray, att_limit: float) -> str:
     if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > DIVERGED_SPEED_MPS:
         return "speed left the envelope"
     return ""
-
-
-def _highest_ground_near(world, n0: float, e0: float, reach_m: float) -> float:
-    """The highest true ground at the point and on rings of it out to ``reach_m``: a
-    polar sampling (every 22.5 deg; rings at 1/4, 1/2, 3/4 and all of the reach), fine enough
-    at a body's reach (~9 m: 3.5 m between samples on the outer ring) for terrain, whose
-    features are tens of metres."""
-    az = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
-    rings = reach_m * np.array([0.25, 0.5, 0.75, 1.0])
-    n = np.concatenate([[n0], (n0 + np.outer(rings, np.cos(az))).ravel()])
-    e = np.concatenate([[e0], (e0 + np.outer(rings, np.sin(az))).ravel()])
-    return float(np.max(world.ground_height(n, e)))
 
 
 def _body_extent(body) -> float:

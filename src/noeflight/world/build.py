@@ -254,6 +254,24 @@ def duration_problems(scenario: Scenario, src: str) -> list[str]:
     return problems
 
 
+def start_altitude_m(scenario: Scenario, world: World, body) -> float:
+    """The centre of gravity's altitude at the start: the skids ``flight.clearance_ft`` above
+    the highest true ground within the body's reach of the start point (on a slope the
+    clearance is kept under the whole body: the tail rotor is ~9 m from the CG). The one
+    start height, for the start check and for the flight (``sim.loop.prepare``)."""
+    n0, e0 = (float(v) for v in scenario.flight.start)
+    pts, radii = body.sample_points_B()
+    reach = float(np.max(np.linalg.norm(pts, axis=1) + radii))
+    # a polar sampling, every 22.5 deg on rings at 1/4 .. all of the reach (3.5 m apart on
+    # the outer ring at ~9 m: fine for terrain, whose features are tens of metres)
+    az = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+    rings = reach * np.array([0.25, 0.5, 0.75, 1.0])
+    n = np.concatenate([[n0], (n0 + np.outer(rings, np.cos(az))).ravel()])
+    e = np.concatenate([[e0], (e0 + np.outer(rings, np.sin(az))).ravel()])
+    ground = float(np.max(world.ground_height(n, e)))
+    return ground + scenario.flight.clearance_m + body.skid_below_cg_m
+
+
 def start_problems(scenario: Scenario, world: World, src: str) -> list[str]:
     """Why the flight cannot start as the scenario says (empty when it can):
 
@@ -261,7 +279,7 @@ def start_problems(scenario: Scenario, world: World, src: str) -> list[str]:
       only its edge values continued: a flight there would fly over invented ground);
     - the vehicle does not trim at ``flight.speed_kt``;
     - the helicopter at its start pose (trim attitude, ``flight.clearance_ft`` above the
-      ground) touches an object or the ground."""
+      highest ground under the body, ``start_altitude_m``) touches an object or the ground."""
     from noeflight.frames import quat_to_dcm
     from noeflight.vehicle.geometry import body_shape
     from noeflight.vehicle.params import VEHICLE_MODELS
@@ -284,8 +302,7 @@ def start_problems(scenario: Scenario, world: World, src: str) -> list[str]:
                 )
     vparams = VEHICLE_MODELS[scenario.vehicle.model]()
     body = body_shape(vparams)
-    ground = float(world.ground_height(np.array([start[0]]), np.array([start[1]]))[0])
-    h0 = ground + scenario.flight.clearance_m + body.skid_below_cg_m
+    h0 = start_altitude_m(scenario, world, body)
     heading = scenario.initial_heading_rad()
     p_W = np.array([start[0], start[1], -h0])
     start_speed = scenario.flight.start_speed_mps
