@@ -24,7 +24,7 @@ from noeflight.scenario.load import load_scenario  # noqa: E402
 from noeflight.sim.loop import fly  # noqa: E402
 from noeflight.units import KT_TO_MPS  # noqa: E402
 from noeflight.vehicle import identify  # noqa: E402
-from noeflight.vehicle.jsbsim_plant import JSBSIM_DT_S, JSBSimPlant  # noqa: E402
+from noeflight.vehicle.jsbsim_plant import JSBSIM_DT_S  # noqa: E402
 
 N_TICKS = 2000  # 20 s of flight
 
@@ -36,8 +36,8 @@ def _flat(n, e):
 def main() -> None:
     ident = identify.identification()  # cached after the first run
     t0 = time.perf_counter()
-    plant = JSBSimPlant(identification=ident, ground_height=_flat)
-    x0 = plant.start(15.0 * KT_TO_MPS, 0.0, (0.0, 0.0, -20.0))
+    plant = identify.jsbsim_plant(ident=ident, ground_height=_flat)
+    x0 = identify.start(plant, 15.0 * KT_TO_MPS, 0.0, (0.0, 0.0, -20.0))
     t_start = time.perf_counter() - t0
     stick = x0[16:20].copy()
     # raw JSBSim

@@ -17,7 +17,7 @@ from noeflight.frames import euler_to_quat, quat_to_euler
 from noeflight.sim.openair import fly_demo, fly_open_air
 from noeflight.vehicle import identify
 from noeflight.vehicle.describe import REFERENCE_HOVER_EIGENVALUES
-from noeflight.vehicle.jsbsim_plant import JSBSimOptions, JSBSimPlant
+from noeflight.vehicle.jsbsim_plant import JSBSimOptions
 from noeflight.vehicle.model import Helicopter
 from noeflight.vehicle.plant import Plant, start_plant
 from noeflight.vehicle.state import COLL, LAT, LONG, PED, SL_OMEGA, SL_P, SL_Q, SL_V, make_state
@@ -34,13 +34,13 @@ def _flat(n, e):
 
 def test_both_plants_satisfy_the_protocol(ident):
     assert isinstance(Helicopter(), Plant)
-    assert isinstance(JSBSimPlant(identification=ident), Plant)
+    assert isinstance(identify.jsbsim_plant(ident=ident), Plant)
 
 
 def test_state_written_is_the_state_read_back(ident):
     """The one conversion place: a state written as JSBSim's initial condition reads back
     (position, velocity in W, attitude, body rates) to rounding."""
-    plant = JSBSimPlant(identification=ident, ground_height=_flat)
+    plant = identify.jsbsim_plant(ident=ident, ground_height=_flat)
     q = euler_to_quat(0.1, -0.05, 2.0)
     x = make_state(
         p_W=(120.0, -340.0, -35.0),
@@ -62,7 +62,7 @@ def test_state_written_is_the_state_read_back(ident):
 def test_rigging_gives_the_blade_angles_jsbsims_controls_compute(ident):
     """Sticks mapped through the rigging: JSBSim's own rotor_control.xml turns the commands
     into the blade angles the project's stick means (collective mixing taken out)."""
-    plant = JSBSimPlant(identification=ident, ground_height=_flat)
+    plant = identify.jsbsim_plant(ident=ident, ground_height=_flat)
     x = make_state(p_W=(0.0, 0.0, -30.0))
     rig = plant.rigging
     for stick in ([0.3, -0.4, 0.6, 0.2], [-0.5, 0.5, 0.45, -0.3]):
@@ -165,8 +165,8 @@ def test_ground_height_is_written_every_step(ident):
     def slope(n, e):
         return 0.05 * np.asarray(n, dtype=float) + 2.0
 
-    plant = JSBSimPlant(identification=ident, ground_height=slope)
-    x = plant.start(10.0, 0.0, (0.0, 0.0, -30.0))
+    plant = identify.jsbsim_plant(ident=ident, ground_height=slope)
+    x = identify.start(plant, 10.0, 0.0, (0.0, 0.0, -30.0))
     stick = x[16:20].copy()
     for _ in range(50):
         x = plant.step(stick, 0.01)
@@ -249,8 +249,8 @@ def test_the_frozen_trim_holds_when_flown(ident, speed_kt):
     and attitude hardly move, and the rotor stays at governed rpm. Vertically the rotor's
     rpm sags after the airborne start (the governor's integral gain is 0.0012 per rpm s:
     ~322 -> 320 rpm, 1 % of thrust; measured 0.098 m/s of sink in the hover's 1 s)."""
-    plant = JSBSimPlant(identification=ident, ground_height=_flat)
-    x0 = plant.start(speed_kt * 0.514444, 0.0, (0.0, 0.0, -30.48))
+    plant = identify.jsbsim_plant(ident=ident, ground_height=_flat)
+    x0 = identify.start(plant, speed_kt * 0.514444, 0.0, (0.0, 0.0, -30.48))
     stick = x0[16:20].copy()
     for _ in range(100):
         x = plant.step(stick, 0.01)

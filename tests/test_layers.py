@@ -51,10 +51,7 @@ ALLOWED_UPWARD = {
     ("noeflight.sim.result", "noeflight.viz.topview"): "FlightResult.plot",
 }
 # Cycles known and left for their owners (same rule: the test fails once one is gone).
-KNOWN_CYCLES = {
-    # the plant asks the identification for its model, which drives a bare plant
-    frozenset({"noeflight.vehicle.identify", "noeflight.vehicle.jsbsim_plant"}),
-}
+KNOWN_CYCLES: set[frozenset[str]] = set()
 
 
 # ------------------------------------------------------------------------- reading the source
@@ -224,7 +221,7 @@ def test_nothing_imported_from_a_layer_above(graph):
 def test_the_graph_sees_the_imports_it_must(graph):
     # direct, from-import of a module, inside a function, and through a package __init__
     assert "noeflight.control.autopilot" in graph["noeflight.sim.loop"]
-    assert "noeflight.vehicle.identify" in graph["noeflight.vehicle.jsbsim_plant"]  # in a def
+    assert "noeflight.vehicle.trim" in graph["noeflight.world.build"]  # in a def
     assert "noeflight.world.prims" in graph["noeflight.world.obstacles"]  # from pkg import mod
     # scenario.errors is imported by world.build: the scenario package's __init__ runs too
     assert "noeflight.scenario.load" in graph["noeflight.world.build"]

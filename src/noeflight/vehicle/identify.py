@@ -449,6 +449,29 @@ def _afcs_as_scas(ident: Identification) -> dict:
     )
 
 
+def jsbsim_plant(
+    options: jp.JSBSimOptions | None = None,
+    ground_height=None,
+    ident: Identification | None = None,
+) -> jp.JSBSimPlant:
+    """JSBSim's AH-1S ready to fly: with ``ident``, its identification (default: the cached one of
+    ``options.model_name``, identified on first use) and the autopilot's model derived from
+    it (``autopilot_model``, with or without the SCAS as ``options.scas`` says)."""
+    options = options if options is not None else jp.JSBSimOptions()
+    if ident is None:
+        ident = identification(options.model_name)
+    model = autopilot_model(ident, scas=options.scas)
+    return jp.JSBSimPlant(options, ground_height, ident, model)
+
+
+def start(plant: jp.JSBSimPlant, speed_mps: float, heading_rad: float, p_W) -> np.ndarray:
+    """Trim ``plant`` in steady level flight at ``speed_mps`` along ``heading_rad`` at ``p_W``
+    (``trim`` on this very JSBSim) and reset it there; returns the start state."""
+    tr = trim(plant, speed_mps, heading_rad, p_W)
+    plant.reset(tr.x)
+    return plant.x
+
+
 __all__ = [
     "IDENT_VERSION",
     "Identification",
@@ -459,6 +482,8 @@ __all__ = [
     "autopilot_model",
     "cache_key",
     "identification",
+    "jsbsim_plant",
     "run_identification",
+    "start",
     "trim",
 ]

@@ -45,6 +45,7 @@ import numpy as np
 
 from noeflight.frames import euler_to_quat, quat_derivative, quat_to_dcm, quat_to_euler
 from noeflight.units import FT_TO_M, LB_TO_KG
+from noeflight.vehicle.params import HelicopterParams
 from noeflight.vehicle.state import (
     COLL,
     I_A1,
@@ -235,9 +236,13 @@ class JSBSimPlant:
         options: JSBSimOptions | None = None,
         ground_height=None,
         identification=None,
+        params: HelicopterParams | None = None,
         *,
         _bare: bool = False,
     ) -> None:
+        """A plant with its identified model: build it with ``identify.jsbsim_plant``, which
+        identifies (or reads the cached identification) and derives the autopilot's model
+        from it, so that the plant needs nothing of the identification's code."""
         self.options = options if options is not None else JSBSimOptions()
         self._ground = ground_height
         self._fdm = _new_fdm(self.options)
@@ -252,15 +257,14 @@ class JSBSimPlant:
             self.params = None
             self.act_tau_s = None
             return
-        from noeflight.vehicle import identify
-
-        self.identification = (
-            identification
-            if identification is not None
-            else identify.identification(self.options.model_name)
-        )
+        if identification is None or params is None:
+            raise ValueError(
+                "JSBSimPlant needs its identification and model: build it with "
+                "noeflight.vehicle.identify.jsbsim_plant(...)"
+            )
+        self.identification = identification
         self.rigging = self.identification.rigging
-        self.params = identify.autopilot_model(self.identification, scas=self.options.scas)
+        self.params = params
         self.act_tau_s = np.asarray(self.identification.actuator_lag_s, dtype=float)
         # With JSBSim's AFCS on, its stick-feed terms grow the cyclic gains (identify.py,
         # _afcs_as_scas): the actuator positions are reported in the grown gains' units.
@@ -424,15 +428,6 @@ class JSBSimPlant:
         self._stick = act
         self._x = self._read_state()
         self.steps = 0
-
-    def start(self, speed_mps: float, heading_rad: float, p_W) -> np.ndarray:
-        """Trim in steady level flight at speed_mps along heading_rad at p_W (identify.trim
-        on this very JSBSim) and reset there; returns the start state."""
-        from noeflight.vehicle import identify
-
-        tr = identify.trim(self, speed_mps, heading_rad, p_W)
-        self.reset(tr.x)
-        return self.x
 
     @property
     def x(self) -> np.ndarray:

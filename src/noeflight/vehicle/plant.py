@@ -61,10 +61,12 @@ def start_plant(
         helicopter.reset(tr.x)
         return PlantStart(plant=helicopter, x0=tr.x.copy(), model=vparams)
     if vehicle.model == "jsbsim":
-        from noeflight.vehicle.jsbsim_plant import JSBSimOptions, JSBSimPlant
+        from noeflight.vehicle import identify
+        from noeflight.vehicle.jsbsim_plant import JSBSimOptions
 
-        plant = JSBSimPlant(JSBSimOptions(scas=vehicle.jsbsim_scas), ground_height=ground_height)
-        x0 = plant.start(speed_mps, heading_rad, p_W)
+        options = JSBSimOptions(scas=vehicle.jsbsim_scas)
+        plant = identify.jsbsim_plant(options, ground_height=ground_height)
+        x0 = identify.start(plant, speed_mps, heading_rad, p_W)
         return PlantStart(plant=plant, x0=x0, model=plant.params)
     raise ValueError(f"unknown vehicle.model {vehicle.model!r} (one of {PLANT_MODELS})")
 
