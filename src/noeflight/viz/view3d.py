@@ -23,7 +23,7 @@ from noeflight.guidance.modes import Mode
 from noeflight.units import DEG_TO_RAD
 
 from .params import DECISION_COLOURS, VIEW3D_DIV_ID, VizParams
-from .scene import Mesh, Scene
+from .scene import Mesh, Scene, merge_meshes
 from .topview import terrain_grid
 from .track import interp_at, map_bounds
 
@@ -117,17 +117,6 @@ def pole_proxy(pole) -> tuple[np.ndarray, np.ndarray]:
     return v, np.array(f + [(4, 5, 6), (4, 6, 7)])
 
 
-def _merge(parts) -> Mesh | None:
-    if not parts:
-        return None
-    vs, fs, off = [], [], 0
-    for v, f in parts:
-        vs.append(v)
-        fs.append(f + off)
-        off += len(v)
-    return Mesh(np.concatenate(vs), np.concatenate(fs))
-
-
 def object_meshes(scene: Scene, params: VizParams) -> dict[str, Mesh]:
     """One mesh per kind: the world's own when small enough, else low-poly proxies."""
     proxies = {
@@ -141,7 +130,7 @@ def object_meshes(scene: Scene, params: VizParams) -> dict[str, Mesh]:
         if own is not None and len(own.faces) <= params.max_triangles_per_kind:
             out[kind] = own
         elif parts:
-            out[kind] = _merge(parts)
+            out[kind] = merge_meshes(parts)
     return out
 
 
