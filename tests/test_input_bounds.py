@@ -101,7 +101,7 @@ def test_an_obstacle_on_the_start_is_refused_before_flying():
 
 
 def test_the_lag_speedup_range_is_the_autopilots_own():
-    from noeflight.control.autopilot import LAG_SPEEDUP_MAX
+    from noeflight.control.params import LAG_SPEEDUP_MAX
     from noeflight.scenario.schema import AUTOPILOT_CHECKS
 
     assert AUTOPILOT_CHECKS["lag_speedup"]["le"] == LAG_SPEEDUP_MAX

@@ -54,10 +54,6 @@ from noeflight.vehicle.params import HelicopterParams
 from noeflight.vehicle.state import COLL, I_ACT_COLL, LAT, LONG, PED, SL_ACT, SL_P, SL_V
 
 TWO_PI = 2.0 * math.pi
-# Largest lag_speedup accepted: the compensated actuator's discrete error shrinks by
-# 1 - n (1 - exp(-dt / tau_act)) per 0.01 s step, 1 - 0.181 n, which is stable for n < 11;
-# 5 keeps it monotone (>= 0.09) and the stick's high-frequency gain n^2 at most 25.
-LAG_SPEEDUP_MAX = 5.0
 
 
 def _wrap(a: float) -> float:
@@ -73,15 +69,9 @@ class Autopilot:
         vehicle: HelicopterParams,
         base_rate_hz: float,
     ) -> None:
-        self.params = params
+        self.params = params  # checked by the scenario's schema ([autopilot], the one place)
         self.vehicle = vehicle
         p = self.params
-        if not (0.0 <= p.a_min_mps2 <= p.a_max_mps2):
-            raise ValueError("autopilot: need 0 <= a_min_mps2 <= a_max_mps2 (Eq. 6)")
-        if not (0.0 <= p.phi_max_deg < 90.0):
-            raise ValueError("autopilot: need phi_max_deg in [0, 90) (Eq. 7)")
-        if not (1.0 <= p.lag_speedup <= LAG_SPEEDUP_MAX):
-            raise ValueError(f"autopilot: need lag_speedup in [1, {LAG_SPEEDUP_MAX:g}]")
         sched = RateSchedule.build(
             base_rate_hz,
             {"autopilot.slow_rate_hz": p.slow_rate_hz, "autopilot.fast_rate_hz": p.fast_rate_hz},
@@ -97,8 +87,6 @@ class Autopilot:
         self._max_heading_rate = math.radians(p.max_heading_rate_deg_s)
         self._heading_step = self._max_heading_rate * self.dt_slow_s
         self._g = self.vehicle.g_mps2
-        if not p.attitude_ref_omega_rad_s > 0.0:
-            raise ValueError("autopilot: need attitude_ref_omega_rad_s > 0")
         self._ref_F = reference_transition(p.attitude_ref_omega_rad_s, 1.0 / p.fast_rate_hz)
         self.reset(None)
 

@@ -7,6 +7,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# Largest lag_speedup accepted: the compensated actuator's discrete error shrinks by
+# 1 - n (1 - exp(-dt / tau_act)) per 0.01 s step, 1 - 0.181 n, which is stable for n < 11;
+# 5 keeps it monotone (>= 0.09) and the stick's high-frequency gain n^2 at most 25.
+LAG_SPEEDUP_MAX = 5.0
+
 
 @dataclass(frozen=True)
 class AutopilotParams:

@@ -51,7 +51,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError, PydanticKnownError
 
-from noeflight.control.params import AutopilotParams
+from noeflight.control.params import LAG_SPEEDUP_MAX, AutopilotParams
 from noeflight.guidance.params import KNOWN_LAWS, PILOT_RESPONSES, GuidanceParams, PilotParams
 from noeflight.guidance.plugins import LawError, law_params_class, plugin_law
 from noeflight.rates import SimParams, rate_problem
@@ -718,7 +718,7 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "fast_omega_rad_s": {"gt": 0, "le": 100},
     "fast_zeta": {"gt": 0, "le": 10},
     "attitude_ref_omega_rad_s": {"gt": 0, "le": 100},
-    "lag_speedup": {"ge": 1, "le": 5},  # the autopilot accepts [1, 5] (fast_loop.py)
+    "lag_speedup": {"ge": 1, "le": LAG_SPEEDUP_MAX},  # (control/params.py: its stability)
     "hover_turn_rate_deg_s": {"gt": 0, "le": 360},
     "max_heading_rate_deg_s": {"gt": 0, "le": 360},
 }
