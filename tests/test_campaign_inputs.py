@@ -1,4 +1,4 @@
-"""Issue 10: a campaign refuses bad specs and --out problems before anything is planned, sets a
+"""A campaign refuses bad specs and --out problems before anything is planned, sets a
 damaged row aside on resume and flies it again, and its console table and plots read right."""
 
 from __future__ import annotations

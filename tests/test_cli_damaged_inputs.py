@@ -1,4 +1,4 @@
-"""Issue 10: output paths stay where they are meant to go, and `noe report` refuses a damaged
+"""Output paths stay where they are meant to go, and `noe report` refuses a damaged
 flight folder with one line naming the file (exit 2, no traceback, nothing overwritten)."""
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from noeflight.world import world as W
 from noeflight.world.build import build_world
 from noeflight.world.terrain import FlatTerrain
 
-TOL_M = 1e-4  # issue 15: every ray within 1e-4 m of embreex
+TOL_M = 1e-4  # every ray within 1e-4 m of embreex
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The generated scenario families of issue 9's battery: their geometry, not their flights.
+"""The generated scenario families of the safety battery: their geometry, not their flights.
 
 (The flown outcomes are asserted where the guidance's safety layer is built.)
 """
@@ -257,7 +257,7 @@ def test_hills_trees_in_the_corridor():
 # ------------------------------------------------------------------------ the row helper
 def test_evaluate_takes_the_flight_s_own_figures_not_the_log_s():
     # The row's figures are the summary's (gathered at every plant tick); the log's rows,
-    # here saying something else, are a sampling of the flight (issue 10).
+    # here saying something else, are a sampling of the flight.
     import pyarrow as pa
 
     from noeflight.sim.result import FlightResult

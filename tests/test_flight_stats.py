@@ -1,5 +1,5 @@
 """The summary's figures come from the flight (every plant tick), not from the log's rows;
-"reached" is judged by progress along the route (issue 10)."""
+"reached" is judged by progress along the route."""
 
 from __future__ import annotations
 
@@ -99,7 +99,7 @@ def test_progress_does_not_jump_to_the_end_of_a_route_that_returns_to_its_start(
 # An octagon (45 deg turns, 306 m) that returns to its start over open flat ground: the
 # goal, its last waypoint, is where the flight starts. (Sharper corners than these, 90 deg and
 # more, are not flown round on open ground today: the nose looks into unseen space on each
-# new leg, and the flight circles; see the issue 10 closing note.)
+# new leg, and the flight circles; see docs/outputs.md.)
 CLOSED_ROUTE = """
 name = "closed-route"
 seed = 2
@@ -169,7 +169,7 @@ def test_the_summary_is_the_flight_s_whatever_the_log_rate():
 
 @pytest.mark.slow
 def test_a_blind_flight_collides_at_the_same_tick_whatever_the_log_rate():
-    # Issue 10: with a 1 m sensor (blind) and the safety layer off, fig7's trees are flown
+    # With a 1 m sensor (blind) and the safety layer off, fig7's trees are flown
     # into at 14.3 s; at sim.log_rate_hz = 0.1 the flight was "reached", not collided.
     def blind(hz):
         return fly(

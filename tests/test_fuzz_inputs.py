@@ -1,4 +1,4 @@
-"""A bounded run of scripts/fuzz_inputs.py (issue 10): mutated built-in scenarios and example
+"""A bounded run of scripts/fuzz_inputs.py: mutated built-in scenarios and example
 campaign specs through `noe check`, `noe fly` and `noe campaign`, each in its own process.
 Every run must end with exit 0 or 2 (one line per problem, no traceback) within its budget;
 `scripts/fuzz_inputs.py` runs the long version and prints the figures."""

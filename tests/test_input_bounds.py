@@ -1,4 +1,4 @@
-"""Issue 10: every number of a scenario has a physical range, and what the world would cost is
+"""Every number of a scenario has a physical range, and what the world would cost is
 estimated and refused before it is built; the values the fuzzing found are refused by key."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The readings of Fig. 3 that depart from the paper's text, each behind a key (issue 12,
+"""The readings of Fig. 3 that depart from the paper's text, each behind a key (
 item 3; docs/guidance.md, "As built and literal")."""
 
 from __future__ import annotations

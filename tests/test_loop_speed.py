@@ -1,4 +1,4 @@
-"""The closed loop's fast paths give what the plain paths give (issue 4, "Speed").
+"""The closed loop's fast paths give what the plain paths give.
 
 Each fast path is checked against the slower, original way of computing the same thing,
 bit for bit: the threaded and the background ray casts against one thread, the pending scan

@@ -68,7 +68,7 @@ def test_slope_below_threshold_is_not_an_obstacle():
 
 
 def test_steep_terrain_on_the_prior_is_not_an_obstacle():
-    # Issue 9, "terrain is not an obstacle": a 0.66 slope rises 6.6 m over the 10 m window (an
+    # "Terrain is not an obstacle": a 0.66 slope rises 6.6 m over the 10 m window (an
     # obstacle by the window test alone), but it lies on the prior terrain; a 10 m box on it
     # stands above the prior and is found.
     slope = lambda n, e: 0.66 * n  # noqa: E731
@@ -84,7 +84,7 @@ def test_steep_terrain_on_the_prior_is_not_an_obstacle():
 
 
 def test_cells_never_looked_at_block_from_the_blind_radius_on():
-    # Issue 9, "unknown is not free": a database that has seen only a 60 deg cone ahead (and
+    # "Unknown is not free": a database that has seen only a 60 deg cone ahead (and
     # the body's own footprint) is blocked elsewhere at the first unseen cell, from
     # unknown_blind_m on; nearer, the safety layer answers for the body.
     db = db_of(lambda n, e: np.zeros(np.broadcast(n, e).shape))

@@ -12,7 +12,7 @@ from noeflight.sim.recorder import NUMERIC_COLUMNS, Recorder
 
 
 def _reference_table(rec: Recorder) -> pa.Table:
-    """What pa.array gives (the way the table was built before issue 15)."""
+    """What pa.array gives (the way the table was once built)."""
     cols = {c: pa.array(rec.array(c)) for c in rec.columns}
     cols["mode"] = pa.array(list(rec._mode[: rec.n]), type=pa.string()).dictionary_encode()
     return pa.table(cols)

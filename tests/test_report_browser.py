@@ -182,7 +182,7 @@ def _width_probe(page_text: str, path: Path, user_dir: Path, width_px: int) -> d
 @pytest.mark.slow  # ~10 s: the movie, one chromium run
 def test_a_600_px_window_does_not_scroll_sideways(page_with_movie, tmp_path):
     # The whole page of a flight with its movie (a 640 px video: what scrolled sideways at
-    # 600 px, issue 10), a long event detail and a wide summary value, at 600 px: nothing
+    # 600 px), a long event detail and a wide summary value, at 600 px: nothing
     # passes the window's right edge, and the page does not hide overflow to pass (clipped
     # content is no better than a sideways scroll).
     text = page_with_movie.read_text(encoding="utf-8")

@@ -1,4 +1,4 @@
-"""Issue 10's rough edges, each where a test can see it: `scenarios show` numbers, one wall
+"""Rough edges users hit, each where a test can see it: `scenarios show` numbers, one wall
 time, --snapshots past the end, the movie inlined in report.html and drawing only the flight
 so far, and the top view holding the obstacles beside the route."""
 

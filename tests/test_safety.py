@@ -1,4 +1,4 @@
-"""The safety layer (issue 9, guidance/safety.py) on synthetic databases: the known-free room,
+"""The safety layer (guidance/safety.py) on synthetic databases: the known-free room,
 the sensor's blind band, the nose leading, turns on the spot sweeping the tail, the NOE
 attitude limit; and the database's knowledge (carving, the body's footprint)."""
 

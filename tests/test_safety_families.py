@@ -1,4 +1,4 @@
-"""Issue 9's generated scenario families flown in closed loop (noeflight.scenario.families):
+"""The generated scenario families flown in closed loop (noeflight.scenario.families):
 starts beside walls (first leg toward and away, hover to 25 kt), narrow streets, houses beside
 the first leg, an obstacle straight ahead. No flight collides, whatever its outcome.
 

@@ -258,7 +258,7 @@ def test_vfh_guidance_gives_the_paper_guidance_output():
 
 
 def test_the_scenarios_bank_limit_sets_the_vfh_turn_radius():
-    # issue 11's bug: VfhGuidance built its own AutopilotParams(), so autopilot.phi_max_deg of
+    # a bug once: VfhGuidance built its own AutopilotParams(), so autopilot.phi_max_deg of
     # the scenario never reached the VFH+ baseline's turning circles
     import math as _m
 

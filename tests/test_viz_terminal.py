@@ -66,7 +66,7 @@ def test_summary_table_formats_the_spec_keys():
 
 
 def test_a_long_stage_says_what_it_does_before_and_how_long_after():
-    # The pictures and the movie take up to ~35 s (issue 10: the bar froze, `noe report
+    # The pictures and the movie take up to ~35 s (the bar once froze, `noe report
     # --movie` was silent): the stage is named before the work starts, then timed.
     console, buf = _console(tty=False)
     with stage("writing the movie", console=console):
