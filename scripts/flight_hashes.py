@@ -41,11 +41,11 @@ def fingerprint(result) -> dict[str, str]:
     for name in result.log.column_names:
         col = result.log.column(name)
         log.update(name.encode())
-        values = col.to_pylist() if col.type == "string" else None
-        if values is not None or not np.issubdtype(col.to_numpy().dtype, np.number):
-            log.update("|".join(map(str, col.to_pylist())).encode())
-        else:
-            log.update(np.ascontiguousarray(col.to_numpy()).tobytes())
+        values = col.to_numpy()
+        if np.issubdtype(values.dtype, np.number):
+            log.update(np.ascontiguousarray(values).tobytes())
+        else:  # the mode column: its text
+            log.update("|".join(map(str, values)).encode())
     events = hashlib.sha256(
         json.dumps([e.to_dict() for e in result.events], sort_keys=True).encode()
     )
