@@ -224,3 +224,27 @@ def test_property_inside_after_and_untouched_if_inside(
         vmax = tau * lim
         for kk in np.linspace(r.k, 1.0, 12)[1:]:
             assert np.hypot(*(kk * v_Hd - v_H)) >= vmax * (1 - 1e-9) - 1e-9
+
+
+def test_braking_reserve_keeps_horizontal_authority_when_the_climb_saturates():
+    # A climb demand beyond A_max (a_zd = -20) while Eq. (3) asks to stop from 10 m/s north
+    # (v_Hd = 0): the paper's Step 1 gives the vertical all of A_max, Eq. (12) then leaves
+    # nothing horizontal, and there is no braking at all. With a 3 m/s^2 reserve the vertical
+    # gets sqrt(A_max^2 - 9) and the horizontal brakes at 3 m/s^2 (Step 4), ||a_c|| = A_max.
+    lim = dict(tau_v_s=1.5, a_min_mps2=2.0, a_max_mps2=12.5, phi_max_rad=math.radians(30))
+    paper = run([10.0, 0.0], lim, v_Hd=[0.0, 0.0], a_zd=-20.0)
+    assert paper.a_c_W[2] == pytest.approx(-12.5)
+    assert np.hypot(*paper.a_c_W[:2]) == pytest.approx(0.0, abs=1e-12)
+    r = run([10.0, 0.0], dict(lim, brake_reserve_mps2=3.0), v_Hd=[0.0, 0.0], a_zd=-20.0)
+    assert r.a_c_W[2] == pytest.approx(-math.sqrt(12.5**2 - 9.0))
+    np.testing.assert_allclose(r.a_c_W[:2], [-3.0, 0.0], atol=1e-9)
+    assert np.linalg.norm(r.a_c_W) == pytest.approx(12.5)
+    # a gentle slow-down asks for less than the reserve: only that much is kept
+    r = run([10.0, 0.0], dict(lim, brake_reserve_mps2=3.0), v_Hd=[9.0, 0.0], a_zd=-20.0)
+    a_brk = 1.0 / 1.5
+    assert r.a_c_W[2] == pytest.approx(-math.sqrt(12.5**2 - a_brk**2))
+    # speeding up (or turning without slowing) keeps the paper's vertical priority exactly
+    for v_Hd in ([12.0, 0.0], [10.0, 3.0]):
+        a = run([10.0, 0.0], lim, v_Hd=v_Hd, a_zd=-20.0)
+        b = run([10.0, 0.0], dict(lim, brake_reserve_mps2=3.0), v_Hd=v_Hd, a_zd=-20.0)
+        np.testing.assert_array_equal(a.a_c_W, b.a_c_W)

@@ -160,7 +160,10 @@ def test_attitude_reference_is_the_exact_critically_damped_response():
     att, rate, acc = np.empty(3), np.empty(3), np.empty(3)
     e0 = ref[:, 0] - target[:2]
     r0 = ref[:, 1].copy()
-    attitude_reference_step(ref, target, 0.25, w, reference_transition(w, dt), att, rate, acc)
+    pre = np.zeros(4)
+    attitude_reference_step(
+        ref, pre, target, 0.25, w, reference_transition(w, dt), 1.0, dt, att, rate, acc
+    )
     np.testing.assert_allclose(att[:2], [0.1, -0.2])
     np.testing.assert_allclose(rate, [0.5, -0.3, 0.25])
     np.testing.assert_allclose(acc, [-w * w * e0[0] - 2 * w * r0[0],
@@ -180,15 +183,70 @@ def test_attitude_reference_never_leaves_the_command_bounds():
     lim = math.radians(30.0)
     F = reference_transition(4.0, 0.01)
     ref = np.array([[lim, 0.0], [-lim, 0.0]])
+    pre = np.zeros(4)
     att, rate, acc = np.empty(3), np.empty(3), np.empty(3)
     peak = 0.0
     for _ in range(400):
         target = np.array([rng.choice([-lim, lim]), rng.uniform(-lim, lim), 0.0])
         for _ in range(5):
-            attitude_reference_step(ref, target, 0.0, 4.0, F, att, rate, acc)
+            attitude_reference_step(ref, pre, target, 0.0, 4.0, F, 1.0, 0.01, att, rate, acc)
             peak = max(peak, np.max(np.abs(ref[:, 0])))
     assert peak <= lim * (1.0 + 1e-12)
     assert peak > 0.9 * lim  # it did go near the bounds
+
+
+def _prefiltered(targets, rates, tau, w=4.0, dt=0.01):
+    """Run step 0 over per-tick targets (n, 3) and heading-rate feed-forwards (n,)."""
+    F = reference_transition(w, dt)
+    alpha = 1.0 if tau <= 0 else -math.expm1(-dt / tau)
+    ref, pre = np.zeros((2, 2)), np.zeros(4)
+    att, rate, acc = np.empty(3), np.empty(3), np.empty(3)
+    out = []
+    for tgt, r in zip(targets, rates, strict=True):
+        attitude_reference_step(ref, pre, tgt, r, w, F, alpha, dt, att, rate, acc)
+        out.append(np.concatenate([att, rate, acc]))
+    return np.array(out)
+
+
+def test_command_prefilter_makes_the_reference_acceleration_continuous():
+    # Step 0a: a pitch command stepping by 5 deg every slow period (0.05 s, the held 20 Hz
+    # commands) steps the reference's acceleration by omega_r^2 x 5 deg = 1.4 rad/s^2
+    # without the prefilter; with tau_pre = 0.1 s the largest tick-to-tick change is a
+    # small fraction of it, and the reference still arrives (steady state = the command).
+    n = 300
+    targets = np.zeros((n, 3))
+    targets[:, 1] = np.radians(5.0) * np.minimum(np.arange(n) // 5, 4)
+    rates = np.zeros(n)
+    raw = _prefiltered(targets, rates, 0.0)
+    pre = _prefiltered(targets, rates, 0.1)
+    jump_raw = np.max(np.abs(np.diff(raw[:, 7])))
+    jump_pre = np.max(np.abs(np.diff(pre[:, 7])))
+    assert jump_raw == pytest.approx(16.0 * math.radians(5.0), rel=0.05)
+    assert jump_pre < 0.15 * jump_raw
+    assert pre[-1, 1] == pytest.approx(math.radians(20.0), abs=1e-4)
+
+
+def test_command_prefilter_turns_without_heading_lag():
+    # A steady turn: heading commands on a ramp of 0.5 rad/s with that rate fed forward,
+    # across the +-pi wrap. The prefiltered heading (about the fed-forward rate) ends on the
+    # command, not tau_pre x rate behind it, and its rate feed-forward is the turn rate.
+    n, dt, r = 800, 0.01, 0.5
+    psi = (np.arange(n) * dt * r + math.pi) % (2 * math.pi) - math.pi
+    targets = np.zeros((n, 3))
+    targets[:, 2] = psi
+    out = _prefiltered(targets, np.full(n, r), 0.1)
+    err = (out[-1, 2] - psi[-1] + math.pi) % (2 * math.pi) - math.pi
+    assert abs(err) < 1e-6
+    assert out[-1, 5] == pytest.approx(r, rel=1e-9)
+
+
+def test_command_prefilter_zero_is_the_unfiltered_law():
+    rng = np.random.default_rng(3)
+    targets = rng.uniform(-0.5, 0.5, (200, 3))
+    rates = rng.uniform(-0.3, 0.3, 200)
+    raw = _prefiltered(targets, rates, 0.0)
+    np.testing.assert_array_equal(raw[:, 2], targets[:, 2])
+    np.testing.assert_array_equal(raw[:, 5], rates)
 
 
 @pytest.mark.parametrize("axis, step_deg", [(0, 10.0), (1, -8.0), (2, 20.0)])

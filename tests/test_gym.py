@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import noeflight.gym  # noqa: F401  (registers noeflight/Noe-v0)
 from noeflight.gym import NoeEnv, NoeEnvParams, PaperLawPolicy, RewardWeights, SensorMode
 from noeflight.scenario.load import load_scenario
+from noeflight.sim.flight_stats import polyline_distances
 from noeflight.sim.loop import fly
 
 SHORT = str(Path(__file__).parent / "data" / "scenarios" / "gym_short.toml")
@@ -177,10 +178,19 @@ def test_paper_law_policy_through_the_box_action_flies_fig7_within_a_few_metres(
         result.column("north_m")[:n] - fig7_fly.column("north_m")[:n],
         result.column("east_m")[:n] - fig7_fly.column("east_m")[:n],
     )
-    # identical until the first turn (the segment's end: the only difference), then 3.2 m
+    # identical until the first turn (the segment's end: the only difference) ...
     first = int(np.argmax(d > 0.0))
     assert t[first] > 7.0
-    assert 0.0 < d.max() < 5.0
+    # ... then on the same track within a few metres (measured: 1.3 m): the distance of each
+    # position from the reference's track, not at the same time (a cycle's difference in the
+    # turns puts the two flights a second apart along it)
+    ref_track = np.column_stack([fig7_fly.column("north_m"), fig7_fly.column("east_m")])[::5]
+    off_track = polyline_distances(
+        np.ascontiguousarray(ref_track),
+        np.ascontiguousarray(result.column("north_m")),
+        np.ascontiguousarray(result.column("east_m")),
+    )
+    assert 0.0 < off_track.max() < 5.0
     kinds = [e.kind for e in result.events if e.kind in ("turn_left", "turn_right")]
     ref_kinds = [e.kind for e in fig7_fly.events if e.kind in ("turn_left", "turn_right")]
     assert kinds[:1] == ref_kinds[:1] == ["turn_left"]

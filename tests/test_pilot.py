@@ -54,10 +54,17 @@ def test_a_declining_pilot_keeps_the_hover_and_the_wider_search_goes_round():
 
 
 def test_without_a_pilot_table_the_switch_to_contour_is_at_once():
+    # No pilot to wait for: contour follows the blockage at once (within 2 s of the alert when
+    # the law hover-turned first; fig9 as flown goes from its turn straight to contour), and
+    # at least 6 s before it does with a pilot who approves after 8 s.
     r = _fly()
-    alert = _first(r, "pilot_alert")
-    assert _first(r, "contour") - alert < 2.0
+    contour = _first(r, "contour")
+    alerts = [e.t for e in r.events if e.kind == "pilot_alert"]
+    if alerts:
+        assert contour - alerts[0] < 2.0
     assert not any(e.kind in ("pilot_response", "pilot_timeout") for e in r.events)
+    waited = _fly(("pilot.response", "approve"), ("pilot.delay_s", 8.0))
+    assert _first(waited, "contour") - contour > 6.0
 
 
 def test_a_bad_pilot_table_is_refused_naming_the_key():

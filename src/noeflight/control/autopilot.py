@@ -88,6 +88,9 @@ class Autopilot:
         self._heading_step = self._max_heading_rate * self.dt_slow_s
         self._g = self.vehicle.g_mps2
         self._ref_F = reference_transition(p.attitude_ref_omega_rad_s, 1.0 / p.fast_rate_hz)
+        self._dt_fast_s = 1.0 / p.fast_rate_hz
+        tau_pre = p.attitude_prefilter_tau_s
+        self._pre_alpha = 1.0 if tau_pre <= 0.0 else -math.expm1(-self._dt_fast_s / tau_pre)
         self.reset(None)
 
     # ------------------------------------------------------------------ memory
@@ -110,6 +113,8 @@ class Autopilot:
         # The fast loop's attitude reference (rows roll, pitch; columns angle, rate) and the
         # command it hands the fast loop (angle, rate, acceleration), fast_loop.py step 0.
         self.attitude_ref = np.zeros((2, 2))
+        # its command prefilter (step 0a): roll, pitch, heading, heading rate
+        self.attitude_pre = np.zeros(4)
         self.fast_att_cmd_rad = np.zeros(3)
         self.fast_rate_cmd_rad_s = np.zeros(3)
         self.fast_acc_cmd_rad_s2 = np.zeros(3)
@@ -127,6 +132,7 @@ class Autopilot:
         # the reference starts at rest on the current attitude, inside +-phi_max
         self.attitude_ref[0, 0] = min(max(att.phi, -self._phi_max), self._phi_max)
         self.attitude_ref[1, 0] = min(max(att.theta, -self._phi_max), self._phi_max)
+        self.attitude_pre[:3] = (self.attitude_ref[0, 0], self.attitude_ref[1, 0], att.psi)
         self.collective_cmd = float(x0[I_ACT_COLL])
         scas = scas_compiled(self._P, x0)
         act = x0[SL_ACT]
@@ -170,6 +176,7 @@ class Autopilot:
             phi_max,
             p.descent_rate_max_mps,
             p.descent_stop_fraction,
+            p.brake_reserve_mps2,
         )
         self.v_Hd_W = np.array([o.v_Hd_n, o.v_Hd_e])
         self.v_zd_mps = o.v_zd
@@ -230,10 +237,13 @@ class Autopilot:
         p = self.params
         attitude_reference_step(
             self.attitude_ref,
+            self.attitude_pre,
             self.attitude_cmd_rad,
             self.attitude_rate_ff_rad_s[2],
             p.attitude_ref_omega_rad_s,
             self._ref_F,
+            self._pre_alpha,
+            self._dt_fast_s,
             self.fast_att_cmd_rad,
             self.fast_rate_cmd_rad_s,
             self.fast_acc_cmd_rad_s2,

@@ -12,6 +12,15 @@ horizontal one is brought inside by scaling the desired horizontal velocity by `
 (Eq. 9), which trades time along the path for 3D tracking, as the paper argues. The choice
 of ``k`` follows Cases 1 and 2 of the paper, drawn in Fig. 5 a-g.
 
+Named addition, the braking reserve (``AutopilotParams.brake_reserve_mps2``; 0 = the paper's
+Step 1 exactly): when Eq. (3) asks to slow down (the part of ``a_Hd`` against the velocity,
+``a_brk``), Eq. (11)'s bound on the vertical becomes ``sqrt(A_max^2 - min(a_brk, reserve)^2)``
+instead of ``A_max``. Without it a climb demand that saturates A_max leaves Eq. (12) no
+horizontal acceleration at all (``a_H_lim = 0``, k = 0) and the helicopter cannot brake:
+climbing a hillside steeper than it can follow, or climbing out of a gap in a wood at
+30 kt, it kept its speed towards what it had to stop short of. Braking lowers the climb the
+terrain ahead asks for, so the reserve serves the vertical too; Eq. (6) still holds.
+
 Degenerate input, ``||v_Hd|| = 0`` (hover, or the end of the path reached): Eq. (9) does
 not depend on ``k`` at all, ``a_Hc = -v_H / tau_v``. When that violates Eq. (12) the
 procedure does what Case 1 part 1 does (``k = 0``, then the hard limit of Step 4); we
@@ -80,13 +89,25 @@ def envelope_core(
     a_min: float,
     a_max: float,
     phi_max: float,
+    brake_reserve: float = 0.0,
 ) -> EnvelopeCore:
-    """Steps 1-4 on floats."""
+    """Steps 1-4 on floats. ``brake_reserve``: the braking reserve (module doc; 0 = the
+    paper's Step 1 exactly)."""
     # Step 1: a_Hc := a_Hd = (v_Hd - v_H) / tau_v (Eq. 3); a_zc := a_zd (Eq. 4) clipped to
     # A_min <= -a_zc <= A_max, i.e. Eqs. (10) and (11).
     a_Hd_n = (v_Hd_n - v_H_n) / tau_v
     a_Hd_e = (v_Hd_e - v_H_e) / tau_v
-    a_zc = -min(max(-a_zd, a_min), a_max)
+    a_z_max = a_max
+    if brake_reserve > 0.0:
+        # Braking reserve (named addition, module doc): the part of a_Hd that opposes the
+        # velocity, up to brake_reserve, is kept out of the vertical's share of A_max.
+        v_h = math.hypot(v_H_n, v_H_e)
+        if v_h > 0.0:
+            a_brk = -(a_Hd_n * v_H_n + a_Hd_e * v_H_e) / v_h
+            a_res = min(max(a_brk, 0.0), brake_reserve)
+            if a_res > 0.0:
+                a_z_max = max(math.sqrt(max(a_max * a_max - a_res * a_res, 0.0)), a_min)
+    a_zc = -min(max(-a_zd, a_min), a_z_max)
     # Eq. (12): the largest horizontal magnitude allowed with this a_zc (-a_zc >= A_min >= 0;
     # max(0, .) guards the square root against rounding when -a_zc = A_max).
     a_H_lim = min(math.sqrt(max(a_max * a_max - a_zc * a_zc, 0.0)), -a_zc * math.tan(phi_max))
@@ -165,11 +186,13 @@ def limit_acceleration(
     a_min_mps2: float,
     a_max_mps2: float,
     phi_max_rad: float,
+    brake_reserve_mps2: float = 0.0,
 ) -> EnvelopeResult:
     """The envelope procedure (Steps 1-4) on the desired acceleration of Eqs. (3)-(4).
 
     ``v_Hd`` (Eq. 1) and ``v_H`` are horizontal [north, east] vectors, m/s; ``a_zd`` (Eq. 4)
     is down, m/s^2. The desired horizontal acceleration is Eq. (3) of these.
+    ``brake_reserve_mps2``: the braking reserve (module doc); 0 = the paper's Step 1.
     """
     if not (0.0 <= a_min_mps2 <= a_max_mps2):
         raise ValueError("need 0 <= A_min <= A_max (Eq. 6)")
@@ -185,6 +208,7 @@ def limit_acceleration(
         float(a_min_mps2),
         float(a_max_mps2),
         float(phi_max_rad),
+        float(brake_reserve_mps2),
     )
     return EnvelopeResult(
         np.array([o.a_Hc_n, o.a_Hc_e, o.a_zc]), float(o.k), EnvelopeCase(o.case), float(o.v_H_max)

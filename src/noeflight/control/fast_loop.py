@@ -133,24 +133,49 @@ def reference_transition(omega_r: float, dt: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def attitude_reference_step(ref, target, yaw_rate_ff, omega_r, F, att_c, rate_c, acc_c):
+def attitude_reference_step(
+    ref, pre, target, yaw_rate_ff, omega_r, F, pre_alpha, dt, att_c, rate_c, acc_c
+):
     """Step 0: fill the fast loop's command (att_c, rate_c, acc_c) for this fast step from the
     reference state ``ref`` (rows roll, pitch; columns angle, rate) and the force inverse's
     ``target`` (phi, theta, psi), then advance ``ref`` by one fast period (``F`` from
     ``reference_transition``) with the target held. Heading: the target and the given rate
-    feed-forward, no acceleration feed-forward."""
+    feed-forward, no acceleration feed-forward.
+
+    Step 0a, the command prefilter (``pre``: roll, pitch, heading, heading rate;
+    ``pre_alpha = 1 - exp(-dt / tau_pre)``): the slow loop's commands step every slow period,
+    and a step of the reference's target is a step of its acceleration output, which the lag
+    compensation (step 4) multiplies by ~n^2 into a one-tick stick pulse at the travel limit;
+    a drop of the guidance's speed followed by a rise within a few cycles pulses it to the
+    opposite limit (the "stick limit cycle" of the avoidance turns). The prefilter turns each
+    step into a first-order approach with time constant tau_pre, so the reference's
+    acceleration is continuous. The heading is prefiltered about the fed-forward rate
+    (``psi_f += r_f dt + alpha wrap(psi_c - psi_f - r_f dt)``), so a steady turn has no lag,
+    and the rate feed-forward (a difference of successive commands) is smoothed the same way.
+    ``pre_alpha = 1`` (tau_pre = 0) passes the commands through: the unfiltered law exactly."""
     w2 = omega_r * omega_r
+    if pre_alpha >= 1.0:
+        pre[0] = target[0]
+        pre[1] = target[1]
+        pre[2] = target[2]
+        pre[3] = yaw_rate_ff
+    else:
+        pre[0] += pre_alpha * (target[0] - pre[0])
+        pre[1] += pre_alpha * (target[1] - pre[1])
+        pre[3] += pre_alpha * (yaw_rate_ff - pre[3])
+        pred = pre[2] + pre[3] * dt
+        pre[2] = pred + pre_alpha * ((target[2] - pred + math.pi) % TWO_PI - math.pi)
     for i in range(2):
         pos = ref[i, 0]
         rate = ref[i, 1]
-        e = pos - target[i]
+        e = pos - pre[i]
         att_c[i] = pos
         rate_c[i] = rate
         acc_c[i] = -w2 * e - 2.0 * omega_r * rate
-        ref[i, 0] = target[i] + F[0, 0] * e + F[0, 1] * rate
+        ref[i, 0] = pre[i] + F[0, 0] * e + F[0, 1] * rate
         ref[i, 1] = F[1, 0] * e + F[1, 1] * rate
-    att_c[2] = target[2]
-    rate_c[2] = yaw_rate_ff
+    att_c[2] = pre[2]
+    rate_c[2] = pre[3]
     acc_c[2] = 0.0
 
 

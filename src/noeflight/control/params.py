@@ -36,6 +36,10 @@ class AutopilotParams:
     a_min_mps2: float = 2.0  # A_min: smallest thrust acceleration (not negative thrust)
     a_max_mps2: float = 12.5  # A_max: largest commanded acceleration magnitude (~1.27 g)
     phi_max_deg: float = 30.0  # phi_max: largest angle of a_c from the vertical
+    # Braking reserve (envelope.py, named addition): when Eq. (3) asks to slow down, up to
+    # this much of A_max is kept for the horizontal instead of the vertical's priority
+    # taking all of it. 0 = the paper's Step 1.
+    brake_reserve_mps2: float = 3.0
     # Loop rates (each must divide the plant's base rate)
     slow_rate_hz: float = 20.0
     fast_rate_hz: float = 100.0
@@ -48,6 +52,11 @@ class AutopilotParams:
     # in 0.97 s, against 0.8 s without the reference), while staying > 5x faster than
     # 1 / tau_v.
     attitude_ref_omega_rad_s: float = 4.0
+    # Command prefilter of the fast loop (fast_loop.py, step 0a): the slow loop's attitude
+    # and heading commands approach each new value with this time constant instead of
+    # stepping, so the reference's acceleration feed-forward has no steps for the lag
+    # compensation to amplify into stick pulses at the travel limits. 0 = no prefilter.
+    attitude_prefilter_tau_s: float = 0.05
     # Lag compensation of the fast loop (fast_loop.py, step 4): the measured actuator (0.05 s)
     # and flapping (0.09 s) lags are driven n times faster by backstepping through them;
     # 1 = uncompensated. 3 (chosen, measured on attitude steps and the Sec. IV flights): the

@@ -63,6 +63,7 @@ def slow_loop_core(
     phi_max: float,
     v_down_max: float,
     stop_fraction: float,
+    brake_reserve: float,
 ):
     """Eqs. (1)-(4) and the envelope on floats."""
     dr_n = end_n - p_n
@@ -92,7 +93,7 @@ def slow_loop_core(
         v_lim = min(v_lim, max(v_down_max - v_zd, 0.0))
         if k_r * e_z > k_v * v_lim:
             a_zd = k_v * (v_zd + v_lim - v_z) - g
-    env = envelope_core(a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max)
+    env = envelope_core(a_zd, v_Hd_n, v_Hd_e, v_n, v_e, tau_v, a_min, a_max, phi_max, brake_reserve)
     return SlowLoopCore(
         v_Hd_n=v_Hd_n,
         v_Hd_e=v_Hd_e,

@@ -718,6 +718,8 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "fast_omega_rad_s": {"gt": 0, "le": 100},
     "fast_zeta": {"gt": 0, "le": 10},
     "attitude_ref_omega_rad_s": {"gt": 0, "le": 100},
+    "attitude_prefilter_tau_s": {"ge": 0, "le": 1},
+    "brake_reserve_mps2": {"ge": 0, "le": 10},
     "lag_speedup": {"ge": 1, "le": LAG_SPEEDUP_MAX},  # (control/params.py: its stability)
     "hover_turn_rate_deg_s": {"gt": 0, "le": 360},
     "max_heading_rate_deg_s": {"gt": 0, "le": 360},
