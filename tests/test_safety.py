@@ -3,6 +3,7 @@ the sensor's blind band, the nose leading, turns on the spot sweeping the tail, 
 attitude limit; and the database's knowledge (carving, the body's footprint)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -219,3 +220,129 @@ def _gout(cmd):
         h_cmd_m=-cmd.r_zd_m,
         events=(),
     )
+
+
+# ---------------------------------------------------------------- descents and looking
+def _looked_over_band(db, n0, n1, ceiling_m):
+    """Cells between north n0 and n1 looked over by rays at ceiling_m, never returned from."""
+    nn, _ = centres(db)
+    m = (nn >= n0) & (nn < n1)
+    db.seen[m] = False
+    db.ceiling[m] = ceiling_m
+
+
+def test_a_descent_is_held_while_the_room_at_the_commanded_height_would_not_stop():
+    # Flying north at 15 kt with the skids at 8 m over a wood looked over at 6 m from north
+    # 20 on (what stands under the rays is unknown): at 8 m the way is free, at 3 m (the
+    # command) the looked-over cells block 13 m ahead, too short to stop from 15 kt.
+    db = flat_db()
+    _looked_over_band(db, 20.0, 80.0, 6.0)
+    cg_below = BODY.skid_below_cg_m
+    p_W = np.array([1.0, 1.0, -(8.0 + cg_below)])
+    cmd = PathCommand((60.0, 1.0), V, 0.0, -(3.0 + cg_below))
+    v_W = np.array([V, 0.0, 0.0])
+    on = layer(replace(P, descent_room_check=True))
+    off = layer(replace(P, descent_room_check=False))
+    out, _ = on.apply(_gout(cmd), p_W, v_W, 0.0, db)
+    assert out.command.r_zd_m == pytest.approx(p_W[2])  # the present height is held
+    assert out.command.speed_mps == pytest.approx(V)  # and the speed, free at that height
+    out_off, _ = off.apply(_gout(cmd), p_W, v_W, 0.0, db)
+    assert out_off.command.r_zd_m == pytest.approx(cmd.r_zd_m)
+    # with the wood seen (its crowns 6 m high, the ground between them free), the room at
+    # 3 m is the crowns': the descent is still held; with open ground it is allowed
+    db_open = flat_db()
+    out, _ = on.apply(_gout(cmd), p_W, v_W, 0.0, db_open)
+    assert out.command.r_zd_m == pytest.approx(cmd.r_zd_m)
+
+
+def test_a_sink_under_way_is_arrested_where_the_room_below_would_not_stop():
+    # The same wood, the command at the present height, but sinking at 3 m/s: arrested
+    # v t_r + v^2 / (2 a) = 3 + 3 = 6 m lower, at 2 m, where the band blocks 13 m ahead: the
+    # present height is commanded, level (not a braking flare, whose pitch would swing the tail
+    # boom down into the crowns); the speed is kept. Level flight is left alone.
+    db = flat_db()
+    _looked_over_band(db, 20.0, 80.0, 6.0)
+    cg_below = BODY.skid_below_cg_m
+    p_W = np.array([1.0, 1.0, -(8.0 + cg_below)])
+    cmd = PathCommand((60.0, 1.0), V, -0.1, p_W[2] + 1.0)  # the law: 1 m lower, descending
+    on = layer(replace(P, descent_room_check=True))
+    room_low = on.room(db, (1.0, 1.0), 0.0, 2.0, 0.0, 60.0)
+    assert safe_speed(room_low, V, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m) < V
+    out, st = on.apply(_gout(cmd), p_W, np.array([V, 0.0, 3.0]), 0.0, db)
+    assert st.descent_held
+    assert out.command.r_zd_m == pytest.approx(p_W[2]) and out.command.gamma_rad == 0.0
+    assert out.command.speed_mps == pytest.approx(V)
+    level = PathCommand((60.0, 1.0), V, 0.0, p_W[2])
+    out, st = on.apply(_gout(level), p_W, np.array([V, 0.0, 3.0]), 0.0, db)  # sink alone
+    assert st.descent_held and out.command.r_zd_m == pytest.approx(p_W[2])
+    out, st = on.apply(_gout(level), p_W, np.array([V, 0.0, 0.0]), 0.0, db)
+    assert not st.descent_held and out.command.speed_mps == pytest.approx(V)
+    out, st = on.apply(_gout(level), p_W, np.array([V, 0.0, 3.0]), 0.0, flat_db())  # open
+    assert not st.descent_held
+
+
+def test_nearly_stopped_before_unknown_the_nose_turns_to_look_at_it():
+    # A hover whose way (15 deg right of the nose) is ended by cells never looked at beside
+    # the helicopter (outside the field of view, and nearer than the sensor sees the ground):
+    # without looking it would wait there for ever; with look_at_unknown the heading is
+    # commanded towards the cell that ends the room.
+    db = flat_db()
+    nn, ee = centres(db)
+    db.seen[(ee > 7.0) & (ee < 12.0) & (nn > -2.0) & (nn < 40.0)] = False
+    p_W = np.array([1.0, 1.0, -(H_LOW + BODY.skid_below_cg_m)])
+    b = math.radians(15.0)
+    cmd = PathCommand((1.0 + 40 * math.cos(b), 1.0 + 40 * math.sin(b)), V, 0.0, p_W[2])
+    look = layer(replace(P, look_at_unknown=True))
+    wait = layer(replace(P, look_at_unknown=False))
+    out_w, st_w = wait.apply(_gout(cmd), p_W, np.zeros(3), 0.0, db)
+    assert out_w.command.speed_mps < P.creep_speed_mps and out_w.command.heading_rad is None
+    core = look.room_core(db, (1.0, 1.0), b, H_LOW, 0.0, 60.0)
+    assert core.block_code == 2
+    out, st = look.apply(_gout(cmd), p_W, np.zeros(3), 0.0, db)
+    assert st.nose_turn
+    want = math.atan2(core.block_e - 1.0, core.block_n - 1.0)
+    assert out.command.heading_rad == pytest.approx(want)
+    assert math.degrees(want) > P.yaw_check_deg
+
+
+def test_straight_down_not_below_what_may_stand_under_the_body():
+    # Hovering with the skids at 11 m over cells flown over at that height but never
+    # returned from (the top of a wall passed in a climb): told to come down to 3 m, the
+    # command stops at what may stand there (11 m + the tolerance, so here: the present
+    # height). With the cells seen (bare ground) the descent is allowed.
+    db = flat_db()
+    nn, ee = centres(db)
+    under = np.hypot(nn - 1.0, ee - 1.0) < 10.0
+    db.seen[under] = False
+    db.ceiling[under] = 11.0
+    cg_below = BODY.skid_below_cg_m
+    p_W = np.array([1.0, 1.0, -(11.0 + cg_below)])
+    cmd = PathCommand((1.0, 1.0), 0.0, 0.0, -(3.0 + cg_below))
+    on = layer(replace(P, descent_room_check=True))
+    out, _ = on.apply(_gout(cmd), p_W, np.zeros(3), 0.0, db)
+    assert out.command.r_zd_m == pytest.approx(p_W[2])
+    out, _ = on.apply(_gout(cmd), p_W, np.zeros(3), 0.0, flat_db())
+    assert out.command.r_zd_m == pytest.approx(cmd.r_zd_m)
+    # a rise of at most obstacle_rise_m above the prior is terrain: it does not hold it
+    db.ceiling[under] = P.obstacle_rise_m * 0.9
+    out, _ = on.apply(_gout(cmd), p_W, np.zeros(3), 0.0, db)
+    assert out.command.r_zd_m == pytest.approx(cmd.r_zd_m)
+
+
+def test_noe_attitude_limit_counts_the_crowns_under_the_body():
+    # 4 m above a wood whose crowns reach 12 m (CG at 16 m) beside the centre of gravity,
+    # within the body's reach (the CG over a gap): measured from the ground under the CG the
+    # limit is the full phi_max; from the crowns under the body's reach it is what 4 m
+    # allows, as over open ground 4 m up.
+    db = flat_db()
+    put_box(db, -20, 20, 4, 20, 12.0)
+    p_W = np.array([1.0, 1.0, -16.0])
+    cmd = PathCommand((60.0, 1.0), V, 0.0, p_W[2])
+    on = layer(replace(P, tilt_over_obstacles=True))
+    off = layer(replace(P, tilt_over_obstacles=False))
+    v_W = np.array([V, 0.0, 0.0])
+    _, st_on = on.apply(_gout(cmd), p_W, v_W, 0.0, db)
+    _, st_off = off.apply(_gout(cmd), p_W, v_W, 0.0, db)
+    assert st_off.tilt_max_rad == pytest.approx(math.radians(30.0))
+    assert st_on.tilt_max_rad == pytest.approx(on.tilt_limit(4.0))
+    assert st_on.tilt_max_rad < math.radians(25.0)

@@ -155,6 +155,9 @@ class GuidanceParams:
     # a point this far ahead, to see round the helicopter.
     creep_speed_mps: float = 1.5
     creep_distance_m: float = 10.0
+    # Look at what blocks (safety.py, 7): nearly stopped with the way ended by unknown cells,
+    # the nose turns to look at them.
+    look_at_unknown: bool = True
     # Seen obstacles are kept this much farther than the rotor's reach (and than the tail's in
     # a turn on the spot): the safety layer's own lateral margin, under the law's corridor
     # margin (safety_margin_m), for the autopilot's tracking error and the blades' flapping.
@@ -162,6 +165,9 @@ class GuidanceParams:
     # Flying faster than the room's safe speed by more than this, V_d = 0: brake hard (Eq. (3)
     # then asks for the whole speed back within tau_v) instead of easing towards the limit.
     brake_tolerance_mps: float = 0.5
+    # Descend only into seen space (safety.py, 6): a commanded descent is held while the room
+    # at the commanded height would not stop the present speed.
+    descent_room_check: bool = True
     # ... and when not even an emergency stop (this deceleration after this reaction) would
     # end within the room less stop_margin_m: otherwise V_d eases to the limit (Eq. 3).
     # 3 m/s^2: g tan(17.5 deg), what the NOE attitude limit allows at 10 ft.
@@ -178,6 +184,9 @@ class GuidanceParams:
     # near-miss threshold (sim/metrics.py); at 10 ft the limit is then 17.5 deg nose up (a
     # 20 deg flare brought the tail boom to 1.16 m).
     attitude_clearance_m: float = 1.5
+    # ... measured from what stands (or may stand) under the body's reach when that is above
+    # the ground (safety.py, 4): the crowns of a wood under a flare or a dive.
+    tilt_over_obstacles: bool = True
     # ... never below this: the stopping model's 1.5 m/s^2 deceleration needs 8.7 deg.
     min_tilt_deg: float = 10.0
     # ---- Altitude profile (Fig. 4) ----

@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -74,6 +75,7 @@ class SafetyState:
     nose_turn: bool  # the heading was commanded to the direction (nose leads)
     tilt_max_rad: float  # NOE attitude limit commanded
     yaw_blocked: int = 0  # the tail's sweep was blocked (1 by an obstacle, 2/3 by the unknown)
+    descent_held: bool = False  # a descent (or a sink) was held at the present height (6.)
 
 
 @njit(cache=True, nogil=True)
@@ -145,6 +147,16 @@ def _first_approach(cn, ce, half, pn, pe, un, ue, s_max, thr):
     return lo
 
 
+class RoomCore(NamedTuple):
+    """What ``known_room_kernel`` returns: the room (m) and the cell that ends it (its centre
+    north, east, m, and its ``_blocking`` code; NaN and 0 when nothing within ``max_len``)."""
+
+    room: float
+    block_n: float
+    block_e: float
+    block_code: int
+
+
 @njit(cache=True, nogil=True)
 def known_room_kernel(
     heights,
@@ -208,6 +220,9 @@ def known_room_kernel(
     r_obst = radius + margin
     thr_obst = r_obst if r_obst < d_obst - d_tol else d_obst - d_tol
     best = max_len
+    blk_n = math.nan
+    blk_e = math.nan
+    blk_code = 0
     for i in range(i_lo, i_hi + 1):
         cn = n0 + (i + 0.5) * cell
         qn = cn - pn
@@ -237,7 +252,36 @@ def known_room_kernel(
             s = _first_approach(cn, ce, half, pn, pe, un, ue, best, thr)
             if s >= 0.0 and s < best:
                 best = s
-    return best
+                blk_n = cn
+                blk_e = ce
+                blk_code = code
+    return RoomCore(best, blk_n, blk_e, blk_code)
+
+
+@njit(cache=True, nogil=True)
+def floor_kernel(heights, seen, ceiling, prior, n0, e0, cell, pn, pe, radius, rise):
+    """The highest thing that may stand under the body: over the cells whose square comes
+    within ``radius`` of (pn, pe), the seen return's height, or for a cell without one its
+    ceiling (looked over or flown over: unknown below it; ``inf`` if never looked at);
+    heights at most ``rise`` above the prior terrain (``prior``) do not count."""
+    ni, nj = seen.shape
+    half = 0.5 * cell
+    i_lo = max(0, int(math.floor((pn - radius - n0) / cell)))
+    i_hi = min(ni - 1, int(math.floor((pn + radius - n0) / cell)))
+    j_lo = max(0, int(math.floor((pe - radius - e0) / cell)))
+    j_hi = min(nj - 1, int(math.floor((pe + radius - e0) / cell)))
+    top = -np.inf
+    for i in range(i_lo, i_hi + 1):
+        cn = n0 + (i + 0.5) * cell
+        for j in range(j_lo, j_hi + 1):
+            if _square_dist(cn, e0 + (j + 0.5) * cell, half, pn, pe) >= radius:
+                continue
+            v = heights[i, j] if seen[i, j] else ceiling[i, j]
+            if v - prior[i, j] <= rise:
+                continue  # terrain (or what a rise no larger hides): the profile's to follow
+            if v > top:
+                top = v
+    return top
 
 
 @njit(cache=True, nogil=True)
@@ -399,32 +443,43 @@ class SafetyLayer:
         psi: float,
         max_len: float,
         obstacles_only: bool = False,
-    ):
+    ) -> float:
         """Known-free room (m) along ``bearing`` from ``p_ne`` for a body whose lowest point is
         at ``h_low`` (up), heading ``psi``; the blind band applies when the bearing is within
         the nose cone. Beyond ``tail_cone_rad`` off the nose the tail would leave the rotor
         disc's swept band (a sideways move), so the body's whole reach is swept instead."""
+        return self.room_core(database, p_ne, bearing, h_low, psi, max_len, obstacles_only).room
+
+    def room_core(
+        self,
+        database,
+        p_ne,
+        bearing: float,
+        h_low: float,
+        psi: float,
+        max_len: float,
+        obstacles_only: bool = False,
+    ) -> RoomCore:
+        """``room`` with the cell that ends it (``RoomCore``)."""
         off = abs(wrap_pi(bearing - psi))
         use_blind = off <= self.cone_rad
         radius = self.radius_m if off <= self.tail_cone_rad else self.reach_m
-        return float(
-            known_room_kernel(
-                *self._grid(database),
-                float(p_ne[0]),
-                float(p_ne[1]),
-                float(bearing),
-                radius,
-                float(max_len),
-                float(h_low),
-                float(self.params.obstacle_rise_m),
-                float(psi),
-                self.blind_m,
-                use_blind,
-                float(self.params.room_height_tolerance_m),
-                float(self.params.room_distance_tolerance_m),
-                float(self.params.room_obstacle_margin_m),
-                bool(obstacles_only),
-            )
+        return known_room_kernel(
+            *self._grid(database),
+            float(p_ne[0]),
+            float(p_ne[1]),
+            float(bearing),
+            radius,
+            float(max_len),
+            float(h_low),
+            float(self.params.obstacle_rise_m),
+            float(psi),
+            self.blind_m,
+            use_blind,
+            float(self.params.room_height_tolerance_m),
+            float(self.params.room_distance_tolerance_m),
+            float(self.params.room_obstacle_margin_m),
+            bool(obstacles_only),
         )
 
     def tilt_limit(self, h_cg_agl_m: float) -> float:
@@ -471,7 +526,8 @@ class SafetyLayer:
             + 1.0
         )
         # 1. The room along the commanded direction.
-        room_d = self.room(database, (pn, pe), beta, h_low, psi_rad, max_len)
+        core_d = self.room_core(database, (pn, pe), beta, h_low, psi_rad, max_len)
+        room_d = core_d.room
         limit = safe_speed(room_d, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m)
         # 2. The nose leads: a direction outside the nose cone that has not been seen far enough
         # for the speed flown is approached through the cone's edge (the helicopter turns
@@ -488,7 +544,8 @@ class SafetyLayer:
             if limit < min(float(cmd.speed_mps), max(speed_h, P.nose_free_speed_mps)):
                 beta = wrap_pi(psi_rad + math.copysign(self.cone_rad, off))
                 end_ne = (pn + dist * math.cos(beta), pe + dist * math.sin(beta))
-                room_d = self.room(database, (pn, pe), beta, h_low, psi_rad, max_len)
+                core_d = self.room_core(database, (pn, pe), beta, h_low, psi_rad, max_len)
+                room_d = core_d.room
                 limit = safe_speed(
                     room_d, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m
                 )
@@ -530,6 +587,74 @@ class SafetyLayer:
                 r_zd = min(float(r_zd), float(p_W[2]) - P.brake_climb_m)
             gamma = 0.0
             braking = True
+        # 6. Descend only into seen space: a cell looked over blocks only where what may
+        # stand in it reaches the body's lowest point, so a descent makes cells ahead block
+        # that did not (the crowns of a wood the helicopter sinks into). (a) The command may
+        # go below the present height only if the room at the commanded height stops the
+        # present speed; otherwise the present height is commanded. (b) A sink already under
+        # way reaches ``v_down t_r + v_down^2 / (2 a_dec)`` lower before it is arrested: when
+        # the room at that height would not stop the speed either, the sink is arrested (the
+        # present height commanded) rather than braked for: a flare at speed over a wood
+        # swings the tail boom down into the crowns. ("Stops the speed": the room's safe speed
+        # there is at least the horizontal speed and the commanded one.)
+        descent_held = False
+        if P.descent_room_check:
+            v_down = max(float(v_W[2]), 0.0)
+            h_sink = h_low - (v_down * P.stop_reaction_s
+                              + v_down * v_down / (2.0 * P.stop_decel_mps2))  # fmt: skip
+            h_cmd = h_low - max(float(r_zd) - float(p_W[2]), 0.0)
+            tol = P.room_height_tolerance_m
+            chi = math.atan2(ve, vn)
+            moving = speed_h > P.ground_track_min_speed_mps
+
+            def room_at(h: float) -> float:
+                r = self.room(database, (pn, pe), beta, h, psi_rad, max_len)
+                if moving:
+                    r = min(r, self.room(database, (pn, pe), chi, h, psi_rad, max_len))
+                return r
+
+            def v_at(h: float) -> float:
+                return safe_speed(
+                    room_at(h), math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m
+                )
+
+            if h_cmd < h_low - tol and v_at(min(h_cmd, h_sink)) < max(speed_h, speed):
+                r_zd = min(float(r_zd), float(p_W[2]))
+                gamma = 0.0  # level at the held height (Eq. 2's feed-forward off)
+                descent_held = True
+            # (c) Straight down: not below what may stand under the body (within its reach
+            # and the obstacle margin): a cell flown over without a return may hold anything
+            # up to the height the body passed it at.
+            h_cmd = h_low - max(float(r_zd) - float(p_W[2]), 0.0)
+            if h_cmd < h_low:
+                g = self._grid(database)
+                top = float(floor_kernel(*g, pn, pe, self.radius_m + P.room_obstacle_margin_m,
+                                         P.obstacle_rise_m))  # fmt: skip
+                floor = min(top + P.room_height_tolerance_m, h_low)
+                if h_cmd < floor:
+                    r_zd = float(r_zd) - (floor - h_cmd)
+                    gamma = 0.0
+                    descent_held = True
+            if h_sink < h_low - tol and v_at(h_sink) < max(speed_h, speed):
+                r_zd = min(float(r_zd), float(p_W[2]))  # arrest the sink here
+                gamma = 0.0
+                descent_held = True
+        # 7. Look at what blocks: nearly stopped, with the way along the command ended by a
+        # cell never looked at (or looked over too high), the nose is turned towards that
+        # cell so the sensor sees it (a hover start beside the unknown would otherwise wait
+        # there for ever: nothing new is seen while nothing moves).
+        if (
+            P.look_at_unknown
+            and heading is None
+            and speed_h < P.yaw_check_speed_mps
+            and speed < P.creep_speed_mps
+            and limit < float(cmd.speed_mps)
+            and core_d.block_code in (2, 3)
+        ):
+            look = math.atan2(core_d.block_e - pe, core_d.block_n - pn)
+            if abs(wrap_pi(look - psi_rad)) > math.radians(P.yaw_check_deg):
+                heading = look
+                nose_turn = True
         # 5. Turning on the spot sweeps the tail outside the rotor disc: wherever the heading is
         # commanded (a hover-turn, the nose leading; the autopilot honours it as it slows) the
         # next yaw_check_deg of turn must sweep only known-free cells. A seen obstacle there: the
@@ -565,7 +690,14 @@ class SafetyLayer:
                             pn + P.creep_distance_m * math.cos(psi_rad),
                             pe + P.creep_distance_m * math.sin(psi_rad),
                         )
+        # 4. The NOE attitude limit, from the ground, or from what stands (or may stand) under
+        # the body's reach when that is higher: a wood's crowns under a flare or a dive
         h_ground = float(database.height_at_point(pn, pe))
+        if P.tilt_over_obstacles:
+            g = self._grid(database)
+            top = float(floor_kernel(*g, pn, pe, self.reach_m, P.obstacle_rise_m))
+            if top > h_ground and top < h_cg:
+                h_ground = top
         tilt = self.tilt_limit(h_cg - h_ground)
         new_cmd = replace(
             cmd,
@@ -576,7 +708,7 @@ class SafetyLayer:
             heading_rad=heading,
             tilt_max_rad=tilt,
         )
-        state = SafetyState(room_d, room_v, limit, nose_turn, tilt, yaw_blocked)
+        state = SafetyState(room_d, room_v, limit, nose_turn, tilt, yaw_blocked, descent_held)
         out = replace(
             gout,
             command=new_cmd,
