@@ -8,7 +8,9 @@
 Suites (docs/sensing.md, "The sensor suite"): ``ideal`` (the paper's 128 x 128 sensor, the
 default [sensor]), ``passive`` (motion-stereo ranging alone), ``passive+fixed`` (plus a
 laser fixed to the body, ``steered = false``) and ``passive+steered`` (plus the laser the
-guidance points), both lasers at ``max_duty`` (10 %).
+guidance points), both lasers at ``max_duty`` (10 %), and ``passive+steered-first`` (the
+steered laser emitting in its first frame, then in 9 % of its frames: at most 10 % over any
+flight of 10 s or more).
 
 Scenes: the battery of ``noeflight.scenario.families`` thinned to every ``--stride``-th scene of
 each family (hills: the first ``--hills`` seeds), so that the four suites fly in well under an
@@ -52,13 +54,21 @@ SUITES: dict[str, list[dict] | None] = {
         {"kind": "passive"},
         {"kind": "laser", "steered": True, "max_duty": LASER_DUTY},
     ],
-    # not in the default run: the steered laser allowed to emit in its first frame
+    # the steered laser allowed to emit in its first frame, then in 9 % of its frames: its
+    # duty over a flight of N frames is at most 0.09 + 1 / N, within 10 % from 100 frames on
+    # (10 s at 10 Hz); a start at speed needs the way ahead measured before the first budget
+    # accrues (ahead-pole-20m: passive ranging has no baseline along the direction of travel)
+    "passive+steered-first": [
+        {"kind": "passive"},
+        {"kind": "laser", "steered": True, "max_duty": LASER_DUTY - 0.01, "budget_at_start": 1.0},
+    ],
+    # not in the default run: 10 % plus the first frame (over 10 % in short flights)
     "passive+steered-t0": [
         {"kind": "passive"},
         {"kind": "laser", "steered": True, "max_duty": LASER_DUTY, "budget_at_start": 1.0},
     ],
 }
-DEFAULT_SUITES = ("ideal", "passive", "passive+fixed", "passive+steered")
+DEFAULT_SUITES = ("ideal", "passive", "passive+fixed", "passive+steered", "passive+steered-first")
 # The wire scenes: wire heights above the ground (m), radii (m), seeds
 WIRE_HEIGHTS_M = (8.0, 15.0)
 WIRE_RADII_M = (0.01, 0.02)

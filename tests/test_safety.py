@@ -346,3 +346,21 @@ def test_noe_attitude_limit_counts_the_crowns_under_the_body():
     assert st_off.tilt_max_rad == pytest.approx(math.radians(30.0))
     assert st_on.tilt_max_rad == pytest.approx(on.tilt_limit(4.0))
     assert st_on.tilt_max_rad < math.radians(25.0)
+
+
+def test_a_bearing_on_the_nose_cones_edge_is_inside_the_cone():
+    # The nose leading sends the helicopter along psi +- cone_rad; the blind band must apply
+    # there as inside the cone, whatever the rounding of the bearing's difference from psi (a
+    # 3 kt street start hovered to its timeout on that edge).
+    sl = layer()
+    db = flat_db(known=False)
+    p_W = np.array([1.0, 1.0, -(H_LOW + BODY.skid_below_cg_m)])
+    psi = math.radians(-20.0)
+    occupy_body(db, BODY, TAIL, p_W, psi)
+    for k in range(200):  # many headings: some put psi + cone a rounding outside the cone
+        psi_k = psi + 1e-3 * k
+        edge = psi_k + sl.cone_rad
+        inside = psi_k + 0.999 * sl.cone_rad
+        r_edge = sl.room(db, (1.0, 1.0), edge, H_LOW, psi_k, 40.0)
+        r_in = sl.room(db, (1.0, 1.0), inside, H_LOW, psi_k, 40.0)
+        assert r_edge > 0.5 * r_in, k

@@ -63,6 +63,7 @@ from noeflight.guidance.safe_speed import safe_speed
 from noeflight.vehicle.geometry import BodyShape
 
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+CONE_EPS_RAD = 1e-9  # a bearing on the nose cone's edge is inside it
 
 
 @dataclass(frozen=True)
@@ -462,7 +463,9 @@ class SafetyLayer:
     ) -> RoomCore:
         """``room`` with the cell that ends it (``RoomCore``)."""
         off = abs(wrap_pi(bearing - psi))
-        use_blind = off <= self.cone_rad
+        # (+ CONE_EPS_RAD: the nose leading sends the helicopter along the cone's edge,
+        # psi +- cone_rad, which the subtraction above may put a rounding error outside)
+        use_blind = off <= self.cone_rad + CONE_EPS_RAD
         radius = self.radius_m if off <= self.tail_cone_rad else self.reach_m
         return known_room_kernel(
             *self._grid(database),
