@@ -385,3 +385,21 @@ def test_a_budget_at_start_lets_the_laser_emit_in_its_first_frame():
     # frames 0, 9, 19, 29: one more than max_duty allows, never more
     assert [k for k, e in enumerate(emitted) if e] == [0, 9, 19, 29]
     assert all(sum(emitted[: k + 1]) <= 0.1 * (k + 1) + 1.0 + 1e-9 for k in range(30))
+
+
+def test_the_report_shows_the_lasers_pointing_and_duty(tmp_path):
+    # sensors.png (each laser's boresight at every frame, its emitting frames, its duty so far
+    # against max_duty) is written with a suite and embedded in report.html's plots; the
+    # snapshot shows every sensor's image.
+    import base64
+
+    from noeflight.sim.loop import fly
+    from noeflight.viz.report import write_outputs
+
+    r = fly(loads_scenario(SUITE_FLIGHT), snapshots=[4.0], sensor_threads=1)
+    files = write_outputs(r, tmp_path)
+    png = files["sensors"]
+    assert png.name == "sensors.png" and png.stat().st_size > 10_000
+    page = files["report"].read_text(encoding="utf-8")
+    assert base64.b64encode(png.read_bytes()).decode("ascii") in page
+    assert set(r.snapshots[0].sensor_images) == {"passive0", "laser1"}
