@@ -44,7 +44,17 @@ paper's. Each guidance cycle:
    the height above the database's ground so that the lowest point of the body (the tail boom
    and tail rotor when the nose pitches up, the rotor disc's tip in a bank) keeps
    ``attitude_clearance_m`` from it (``PathCommand.tilt_max_rad``), never below
-   ``min_tilt_deg`` (the attitude the stopping model's deceleration needs).
+   ``min_tilt_deg`` (the attitude the stopping model's deceleration needs). The height is
+   taken above what stands, or may stand, under the body's reach when that is higher than the
+   ground (``tilt_over_obstacles``): the crowns of a wood under a flare or a dive.
+5. **Turns on the spot** sweep the tail over known-free cells only (``yaw_sweep``).
+6. **Descend only into seen space** (``descent_room_check``): a commanded descent is held
+   while the room at the commanded height would not stop the speed; a sink under way is
+   arrested where the room below would not; and the body never goes down below what may
+   stand under its reach (``floor_kernel``: a cell flown over without a return may hold
+   anything up to the height it was passed at).
+7. **Look at what blocks** (``look_at_unknown``): nearly stopped with the way ended by a cell
+   never looked at, the nose is turned towards that cell.
 """
 
 from __future__ import annotations
