@@ -4,6 +4,8 @@
     .venv/bin/python scripts/sensor_suites.py                      # the default subset
     .venv/bin/python scripts/sensor_suites.py --stride 1 --hills 6 # the whole battery
     .venv/bin/python scripts/sensor_suites.py --out rows.json --workers 2
+    .venv/bin/python scripts/sensor_suites.py --spec examples/campaigns/battery/fig7_family.toml \
+        --seeds 20 --law paper --no-wires  # a campaign spec's scenes instead of the battery
 
 Suites (docs/sensing.md, "The sensor suite"): ``ideal`` (the paper's 128 x 128 sensor, the
 default [sensor]), ``passive`` (motion-stereo ranging alone), ``passive+fixed`` (plus a
@@ -12,9 +14,13 @@ guidance points), both lasers at ``max_duty`` (10 %), and ``passive+steered-firs
 steered laser emitting in its first frame, then in 9 % of its frames: at most 10 % over any
 flight of 10 s or more).
 
-Scenes: the battery of ``noeflight.scenario.families`` thinned to every ``--stride``-th scene of
-each family (hills: the first ``--hills`` seeds), so that the four suites fly in well under an
-hour on a loaded 2-core machine (the default: 40 scenes x 4 suites), plus the wire scenes: a
+Scenes: with ``--spec`` (repeatable), the cases of each campaign spec (the evidence battery of
+examples/campaigns/battery/), its first ``--seeds`` seeds per case, as ``noe campaign`` would
+fly them (the case's overrides, seed = the base seed + 0, 1, ...), only the cases whose swept
+``guidance.law`` is ``--law``; the family of a row is the spec's name. Otherwise the battery
+of ``noeflight.scenario.families`` thinned to every ``--stride``-th scene of each family
+(hills: the first ``--hills`` seeds), so that the four suites fly in well under an hour on a
+loaded 2-core machine (the default: 40 scenes x 4 suites), plus the wire scenes: a
 straight route across a wire of 1 or 2 cm radius strung between two poles 50 m apart, at 8 or
 15 m, flown once per suite and seed. The distance of first detection is the helicopter's
 distance (along the route) to the wire when a database cell on the wire's span, away from
@@ -37,9 +43,10 @@ from multiprocessing import Pool
 
 import numpy as np
 
+from noeflight.campaign.spec import load_spec
 from noeflight.campaign.stats import wilson_interval
 from noeflight.scenario.families import FAMILIES, Scene
-from noeflight.scenario.load import scenario_from_dict, scenario_to_dict
+from noeflight.scenario.load import load_scenario, scenario_from_dict, scenario_to_dict
 from noeflight.sim.loop import flight_cycles, prepare
 
 LASER_DUTY = 0.1
@@ -92,6 +99,23 @@ def battery(stride: int, hills: int) -> list[Scene]:
     for name, gen in FAMILIES.items():
         scenes = gen(seeds=range(1, hills + 1)) if name == "hills" else gen(seed=0)
         out += scenes if name == "hills" else scenes[::stride]
+    return out
+
+
+def spec_scenes(path: str, seeds: int, law: str | None) -> list[Scene]:
+    """A campaign spec's flights (its first ``seeds`` seeds per case) as battery scenes."""
+    spec = load_spec(path)
+    out: list[Scene] = []
+    for case in spec.cases():
+        values = dict(case.values)
+        if law is not None and values.get("guidance.law", law) != law:
+            continue
+        base = int(load_scenario(case.source, case.overrides).seed)
+        for i in range(seeds):
+            sc = load_scenario(case.source, case.overrides, seed=base + i)
+            label = " ".join(f"{k}={v}" for k, v in case.values if k != "guidance.law")
+            name = " ".join(filter(None, (spec.name, label, f"seed{base + i}")))
+            out.append(Scene(name, spec.name, sc, float(sc.flight.speed_kt)))
     return out
 
 
@@ -152,6 +176,10 @@ def fly_row(job: tuple) -> dict:
         "outcome": s["outcome"],
         "collided": bool(s["collided"]),
         "near_misses": int(s.get("near_misses", 0)),
+        "min_clearance_m": float(s["min_clearance_m"]),
+        "contour_frac": float(s.get("contour_frac", 0.0)),
+        "mean_agl_m": float(s.get("mean_agl_m", math.nan)),
+        "gates": list(s.get("gates_crossed", [])),
         "distance_m": float(s["distance_m"]),
         "route_length_m": float(s["route_length_m"]),
         "progress_m": float(s["progress_m"]),
@@ -179,8 +207,8 @@ def _pct(k: int, n: int) -> str:
 def table(rows: list[dict]) -> list[str]:
     lines = [
         "| suite | flights | reached % [95 %] | collided % [95 %] | near-miss flights % [95 %] "
-        "| path / nominal [95 %] | emission frac [95 %] |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| path / nominal [95 %] | emission frac [95 %] | min clearance median / 5 % (m) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for suite in SUITES:
         rs = [r for r in rows if r["suite"] == suite and r["kind"] == "battery"]
@@ -192,10 +220,13 @@ def table(rows: list[dict]) -> list[str]:
         near = sum(r["near_misses"] > 0 for r in rs)
         ratio = mean_ci(r["distance_m"] / r["progress_m"] for r in rs if r["outcome"] == "reached")
         em = mean_ci(r["emission_frac"] for r in rs)
+        clr = np.asarray([r.get("min_clearance_m", math.nan) for r in rs], dtype=float)
+        clr = clr[np.isfinite(clr)]
+        clr_text = f"{np.median(clr):.2f} / {np.percentile(clr, 5):.2f}" if clr.size else "-"
         lines.append(
             f"| {suite} | {n} | {_pct(reached, n)} | {_pct(coll, n)} | {_pct(near, n)} "
             f"| {ratio[0]:.3f} [{ratio[1]:.3f}, {ratio[2]:.3f}] "
-            f"| {em[0]:.3f} [{em[1]:.3f}, {em[2]:.3f}] |"
+            f"| {em[0]:.3f} [{em[1]:.3f}, {em[2]:.3f}] | {clr_text} |"
         )
     return lines
 
@@ -214,6 +245,27 @@ def family_table(rows: list[dict]) -> list[str]:
             else:
                 cells.append("-")
         lines.append(f"| {suite} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def behaviour_table(rows: list[dict]) -> list[str]:
+    """Per suite and family: contour fraction and mean height above ground (means), and the
+    rate of each gate crossed (the behaviours of Figs. 7-9, Wilson intervals)."""
+    battery_rows = [r for r in rows if r["kind"] == "battery"]
+    fams = list(dict.fromkeys(r["family"] for r in battery_rows))
+    gates = list(dict.fromkeys(g for r in battery_rows for g in r.get("gates", [])))
+    lines = ["| suite | family | contour frac | mean AGL (m) | " + " | ".join(gates) + " |"]
+    lines.append("| --- | --- | --- | --- |" + " --- |" * len(gates))
+    for suite in SUITES:
+        for f in fams:
+            rs = [r for r in battery_rows if r["suite"] == suite and r["family"] == f]
+            if not rs:
+                continue
+            n = len(rs)
+            cf = mean_ci(r.get("contour_frac", math.nan) for r in rs)[0]
+            agl = mean_ci(r.get("mean_agl_m", math.nan) for r in rs)[0]
+            cells = [_pct(sum(g in r.get("gates", []) for r in rs), n) for g in gates]
+            lines.append(f"| {suite} | {f} | {cf:.3f} | {agl:.1f} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -243,12 +295,29 @@ def main(argv=None) -> int:
     ap.add_argument("--hills", type=int, default=2, help="hills seeds 1..N")
     ap.add_argument("--suites", nargs="*", default=list(DEFAULT_SUITES), choices=list(SUITES))
     ap.add_argument("--no-wires", action="store_true")
+    ap.add_argument(
+        "--spec",
+        action="append",
+        default=[],
+        help="fly this campaign spec's scenes instead of the battery (repeatable)",
+    )
+    ap.add_argument("--seeds", type=int, default=20, help="with --spec: seeds per case")
+    ap.add_argument(
+        "--law",
+        default="paper",
+        help="with --spec: only the cases of this guidance.law ('all': every case)",
+    )
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", help="write every flight's row to this JSON file")
     args = ap.parse_args(argv)
+    law = None if args.law == "all" else args.law
+    if args.spec:
+        scenes = [sc for p in args.spec for sc in spec_scenes(p, args.seeds, law)]
+    else:
+        scenes = battery(args.stride, args.hills)
     jobs = []
     for suite in args.suites:
-        for scene in battery(args.stride, args.hills):
+        for scene in scenes:
             jobs.append(("battery", suite, scene.name, scene.family,
                          scenario_to_dict(scene.scenario)))  # fmt: skip
         if not args.no_wires:
@@ -272,6 +341,8 @@ def main(argv=None) -> int:
     print("\n".join(table(rows)))
     print()
     print("\n".join(family_table(rows)))
+    print()
+    print("\n".join(behaviour_table(rows)))
     print()
     print("Wire: distance of first detection (along the route), outcomes r/t/C per scene")
     print("\n".join(wire_table(rows)))
