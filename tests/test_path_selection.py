@@ -177,3 +177,60 @@ def test_second_dead_end_of_one_blockage_is_climbed_over_not_hover_turned():
     # A clear direct path ends the blockage: the next dead end may hover-turn again.
     assert sel.update(rmap_with(), ORIGIN, REF, 0.0, 0.0).mode == "direct"
     assert sel.update(dead_end, ORIGIN, REF, th30, th30).mode == "hover_turn"
+
+
+def test_turning_point_needs_room_behind_its_edge():
+    # A wall at 20 m over -10..14 deg with a deeper face 18 m behind it on the left (38 m over
+    # -40..-11 deg): the 18 m rise passes turning_point_jump_m (15 m) but leaves no room for
+    # the corridor (2 x 9.7 m) behind the wall's edge: with turning_point_room_widths = 1 the
+    # left path passes the deeper face's edge instead. A rise onto cells never looked at is an
+    # opening as before: what lies behind is not known to be closed.
+    from dataclasses import replace
+
+    from noeflight.guidance.path_selection import _turning_candidates_numpy, turning_jump_m
+
+    m = rmap_with((-40, -11, 38.0), (-10, 14, 20.0))
+    base = replace(P, turning_point_room_widths=0.0)
+    roomy = replace(P, turning_point_room_widths=1.0)
+    assert turning_jump_m(base, W) == base.turning_point_jump_m == 15.0
+    assert turning_jump_m(roomy, W) == pytest.approx(2.0 * W)
+    edge_pocket = -10.5 - math.degrees(math.asin(W / 20.0))
+    edge_face = -40.5 - math.degrees(math.asin(W / 38.0))
+    # the same ranges, the deeper part unknown (no obstacle there)
+    wall = rmap_with((-10, 14, 20.0)).range_m
+    unseen = RangeMap(m.bearing_rad, m.range_m, m.max_range_m, m.step_rad, m.full_circle,
+                      obstacle_m=wall, unknown_m=m.range_m)  # fmt: skip
+    for fn in (turning_candidates, _turning_candidates_numpy):
+        left, _ = fn(m, ORIGIN, 0.0, W, base)
+        assert math.degrees(left[0].bearing_rad) == pytest.approx(edge_pocket)
+        left, _ = fn(m, ORIGIN, 0.0, W, roomy)
+        assert [round(math.degrees(t.bearing_rad), 6) for t in left] == [round(edge_face, 6)]
+        left, _ = fn(unseen, ORIGIN, 0.0, W, roomy)
+        assert math.degrees(left[0].bearing_rad) == pytest.approx(edge_pocket)
+
+
+def test_goal_blocked_only_by_unseen_cells_is_flown_direct():
+    # The goal 30 m north behind cells never looked at (unknown at 20 m over -20..20 deg), no
+    # obstacle anywhere: Fig. 3 takes the lateral path round the unseen patch (the circling of
+    # the forest-hills timeouts); with goal_unknown_direct and the reference point at the
+    # route's end, the direct path (the safety layer paces it to the room seen).
+    from dataclasses import replace
+
+    def split(obstacle_m, unknown_m):
+        c = RangeMap.clear(0.0, P)
+        r = np.minimum(obstacle_m, unknown_m)
+        return RangeMap(c.bearing_rad, r, c.max_range_m, c.step_rad, c.full_circle,
+                        obstacle_m=obstacle_m, unknown_m=unknown_m)  # fmt: skip
+
+    free = RangeMap.clear(0.0, P).range_m
+    patch = rmap_with((-20, 20, 20.0)).range_m
+    m = split(free.copy(), patch.copy())
+    on = replace(P, goal_unknown_direct=True)
+    off = replace(P, goal_unknown_direct=False)
+    assert select_path(m, ORIGIN, REF, 0.0, 0.0, None, HALF, off, ref_is_goal=True).mode != "direct"
+    assert select_path(m, ORIGIN, REF, 0.0, 0.0, None, HALF, on).mode != "direct"
+    sel = select_path(m, ORIGIN, REF, 0.0, 0.0, None, HALF, on, ref_is_goal=True)
+    assert sel.mode == "direct" and sel.end_ne == REF
+    # An obstacle that blocks the way to the goal is gone round as before.
+    m2 = split(patch.copy(), free.copy())
+    assert select_path(m2, ORIGIN, REF, 0.0, 0.0, None, HALF, on, ref_is_goal=True).mode != "direct"

@@ -145,17 +145,21 @@ def turning_candidates(
             # The neighbour on the opening's side: the previous bin for sign -1, the next for
             # sign +1 (np.roll on a full circle, -inf beyond a partial sector's ends).
             kn = k - 1 if sign < 0.0 else k + 1
+            # ``jump[kn]``: the rise onto that neighbour that makes an opening.
             if full:
                 if kn < 0:
                     kn += n
                 elif kn >= n:
                     kn -= n
                 r_nb = rng[kn]
+                thr = jump[kn]
             elif 0 <= kn < n:
                 r_nb = rng[kn]
+                thr = jump[kn]
             else:
                 r_nb = -np.inf
-            if not r_nb - rk >= jump:
+                thr = 0.0
+            if not r_nb - rk >= thr:
                 continue
             edge_bearing = bearing[k] + sign * half
             b = edge_bearing + sign * _pass_offset(rk, half_width)
@@ -170,7 +174,7 @@ def turning_candidates(
                 elif not 0 <= j_next < n:
                     break
                 rj = rng[j_next]
-                if rj >= max_range or rj - rng[j] >= jump:
+                if rj >= max_range or rj - rng[j] >= jump[j_next]:
                     break
                 a_j = bearing[j_next] + sign * half
                 if abs(_wrap_pi(a_j - edge_bearing)) > quarter:

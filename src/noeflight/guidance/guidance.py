@@ -44,6 +44,8 @@ from noeflight.vehicle.geometry import BodyShape
 
 # The guidance's event kinds: one per mode (a change of mode) and the pilot's.
 EVENT_KINDS = (*Mode, "pilot_alert", "pilot_response", "pilot_timeout")
+# The reference point is the route's end (point_at clamps to it exactly) within this.
+_GOAL_TOL_M = 1e-6
 
 
 class PilotGate:
@@ -138,7 +140,9 @@ class Guidance(_GuidanceBase):
         # 2. 2D range map
         rmap = compute_range_map(database, p_ne, psi_rad, P)
         # 3. 2D path selection (Fig. 3)
-        sel = self._selector.update(rmap, p_ne, ref.point_ne, psi_rad, chi)
+        goal = self.route[-1]
+        at_goal = math.hypot(ref.point_ne[0] - goal[0], ref.point_ne[1] - goal[1]) < _GOAL_TOL_M
+        sel = self._selector.update(rmap, p_ne, ref.point_ne, psi_rad, chi, ref_is_goal=at_goal)
         pilot_events: tuple[tuple[str, str], ...] = ()
         if self._pilot is not None:
 

@@ -83,6 +83,12 @@ class GuidanceParams:
     # it (path_selection.py; the safety layer paces the turn); False: Fig. 3 goes on to the
     # hover-turn and contour flight.
     unknown_fallback: bool = True
+    # At the route's end the reference point is the goal itself and no longer leads. When only
+    # cells never looked at block the direct path to it, take the direct path (the safety layer
+    # turns the nose to it first and paces the speed to the room seen): a lateral path there
+    # circles the goal with the sensor looking along the circle, never at the goal
+    # (path_selection.py). False: Fig. 3's lateral search, as everywhere else on the route.
+    goal_unknown_direct: bool = True
     # ---- 2D path selection (Fig. 3) ----
     safety_margin_m: float = 3.0  # added to the helicopter's half-width for a "clear path"
     # Search envelope about the reference-point bearing (retuned from 75 deg): a path within a
@@ -100,6 +106,14 @@ class GuidanceParams:
     # tracking error of up to this much (closed-loop flights: ~1 m in turns at 15 kt).
     turning_point_margin_m: float = 2.0
     turning_point_jump_m: float = 15.0  # range discontinuity that makes a turning point
+    # A turning point is where "the vehicle has the potential to go around some obstacle": the
+    # range beyond its edge exceeds the edge's by at least this many widths of the turning
+    # path's corridor (2 x (half-width + safety_margin_m + turning_point_margin_m), 23.6 m for
+    # the generic helicopter), so that there is room behind the edge for the helicopter to turn
+    # into; a shallower rise (a pocket between crowns that nearly touch, seen past the nearer
+    # one) is part of the face the path passes. The effective jump is the larger of the two;
+    # 0: turning_point_jump_m alone.
+    turning_point_room_widths: float = 1.0
     hover_turn_tolerance_deg: float = 5.0  # "pointing directly at the reference point"
     # Hover-turns allowed per blockage (until the direct path is clear again); the next dead end
     # switches to contour flight: "prefer contour flight in difficult spots over tenacious

@@ -25,11 +25,13 @@ Definitions (docs/guidance.md):
   at t_exit(azimuth); the path is blocked iff some bin has range < t_exit. Obstacles abeam or
   behind (along-track <= 0) do not block: the helicopter is already past them.
 - Turning point: an azimuth where the range jumps by turning_point_jump_m or more between
-  adjacent bins. The near side is an obstacle edge E at range r; the path to pass it goes on
-  the bearing tangent to the circle of radius w about E (edge bearing -/+ asin(w / r)), and the
-  turning point is the tangent point plus turning_point_extend_m along that bearing. So the
-  helicopter passes the edge with its half-width plus margin, and the segment is checked as a
-  corridor like the direct path.
+  adjacent bins (onto an obstacle: by turning_point_room_widths corridor widths when that is
+  more, the room behind the edge that gives "the potential to go around some obstacle"). The
+  near side is an obstacle edge E at range r; the path to pass it goes on the bearing tangent
+  to the circle of radius w about E (edge bearing -/+ asin(w / r)), and the turning point is
+  the tangent point plus turning_point_extend_m along that bearing. So the helicopter passes
+  the edge with its half-width plus margin, and the segment is checked as a corridor like the
+  direct path.
 - A path is a "left" path when its bearing is left of (less than) the reference bearing, a
   "right" path otherwise; each search takes the clear candidate of least deviation.
 - Interpretation, named: once in contour flight it stays in contour until the direct path to
@@ -178,6 +180,31 @@ def _corridor_free_length_numpy(rmap: RangeMap, bearing_rad: float, half_width_m
     return float(max(0.0, min(float(x.min()), rmap.max_range_m)))
 
 
+def turning_jump_m(params: GuidanceParams, half_width_m: float) -> float:
+    """The range discontinuity onto an obstacle that makes a turning point (and ends the face
+    a path passes): ``turning_point_jump_m``, or ``turning_point_room_widths`` widths of the
+    turning path's corridor (half-width ``half_width_m``) when that is more: room behind the
+    edge to turn into, "the potential to go around some obstacle"."""
+    return max(
+        float(params.turning_point_jump_m),
+        float(params.turning_point_room_widths) * 2.0 * float(half_width_m),
+    )
+
+
+def turning_jumps(rmap: RangeMap, params: GuidanceParams, half_width_m: float) -> np.ndarray:
+    """Per bin k, the rise onto bin k that makes an opening: ``turning_jump_m`` where bin k's
+    range is an obstacle's (a pocket between obstacles must hold the corridor), and
+    ``turning_point_jump_m`` where it is no obstacle within range or a cell never looked at
+    (what lies behind is not known to be closed: the edge is a turning point as before)."""
+    room = turning_jump_m(params, half_width_m)
+    base = float(params.turning_point_jump_m)
+    r = rmap.range_m
+    obstacle = r < rmap.max_range_m
+    if rmap.obstacle_m is not None and rmap.unknown_m is not None:
+        obstacle &= rmap.obstacle_m <= rmap.unknown_m
+    return np.where(obstacle, room, base).astype(np.float64)
+
+
 def turning_candidates(
     rmap: RangeMap,
     p_ne,
@@ -203,7 +230,7 @@ def turning_candidates(
         float(rmap.max_range_m),
         float(rmap.step_rad),
         bool(rmap.full_circle),
-        float(params.turning_point_jump_m),
+        turning_jumps(rmap, params, half_width_m),
         float(p[0]),
         float(p[1]),
         float(ref_bearing_rad),
@@ -238,17 +265,22 @@ def _turning_candidates_numpy(
     """turning_candidates in numpy and Python: the arithmetic the kernel follows (its
     reference)."""
     r = rmap.range_m
-    jump = params.turning_point_jump_m
+    jump = turning_jumps(rmap, params, half_width_m)
     half = 0.5 * rmap.step_rad
     if rmap.full_circle:
         r_prev, r_next = np.roll(r, 1), np.roll(r, -1)
     else:
         r_prev = np.concatenate([[-np.inf], r[:-1]])
         r_next = np.concatenate([r[1:], [-np.inf]])
+    if rmap.full_circle:
+        j_prev, j_next = np.roll(jump, 1), np.roll(jump, -1)
+    else:
+        j_prev = np.concatenate([[0.0], jump[:-1]])
+        j_next = np.concatenate([jump[1:], [0.0]])
     # Edge with the opening on its left (the obstacle is passed on the helicopter's right).
-    k_open_left = np.nonzero(r_prev - r >= jump)[0]
+    k_open_left = np.nonzero(r_prev - r >= j_prev)[0]
     # Edge with the opening on its right (the obstacle is passed on the helicopter's left).
-    k_open_right = np.nonzero(r_next - r >= jump)[0]
+    k_open_right = np.nonzero(r_next - r >= j_next)[0]
     p = np.asarray(p_ne, dtype=float)[:2]
     max_dev = math.radians(params.max_deviation_deg)
     envelope = math.radians(params.search_envelope_deg)
@@ -278,7 +310,7 @@ def _turning_candidates_numpy(
                 elif not 0 <= j_next < n:
                     break
                 rj = float(r[j_next])
-                if rj >= rmap.max_range_m or rj - float(r[j]) >= jump:
+                if rj >= rmap.max_range_m or rj - float(r[j]) >= float(jump[j_next]):
                     break  # no obstacle, or an opening: the run ends
                 a_j = float(rmap.bearing_rad[j_next]) + sign * half
                 if abs(wrap_pi(a_j - edge_bearing)) > quarter:
@@ -344,11 +376,13 @@ def select_path(
     half_width_m: float,
     params: GuidanceParams,
     hover_turn_allowed: bool = True,
+    ref_is_goal: bool = False,
 ) -> Selection:
     """One pass of Fig. 3 (see the module docstring). ``half_width_m`` is the body's
     half-width; the safety margin is added here. ``hover_turn_allowed`` False: where Fig. 3
     would begin a hover-turn, contour flight is commanded instead (``PathSelector``: a second
-    dead end met since the direct path was last clear)."""
+    dead end met since the direct path was last clear). ``ref_is_goal``: the reference point is
+    the route's end (``guidance.goal_unknown_direct``)."""
     w = half_width_m + params.safety_margin_m
     p = np.asarray(p_ne, dtype=float)[:2]
     ref = (float(ref_ne[0]), float(ref_ne[1]))
@@ -357,6 +391,16 @@ def select_path(
     ref_bearing = math.atan2(d[1], d[0]) if dist > _TINY_M else psi_rad
     # Fig. 3: clear path directly to the reference point?
     if dist <= _TINY_M or corridor_is_clear(rmap, ref_bearing, dist, w):
+        return Selection(Mode.DIRECT, ref, ref_bearing)
+    # The goal, blocked only by cells never looked at: go to it, the safety layer turning the
+    # nose first and pacing the speed to what has been seen. (A lateral path round the goal
+    # circles it with the sensor looking along the circle, never at the goal: the forest-hills
+    # battery timed out so, 30 m from a goal in a hollow no one had looked into.)
+    if (
+        ref_is_goal
+        and params.goal_unknown_direct
+        and _blocked_by_unknown_only(rmap, ref_bearing, dist, w)
+    ):
         return Selection(Mode.DIRECT, ref, ref_bearing)
     # Contour flight, once switched to, lasts until the direct path is clear again: "The
     # guidance was designed to prefer contour flight in difficult spots over tenacious search
@@ -469,7 +513,13 @@ class PathSelector:
         self.hover_turns = 0
 
     def update(
-        self, rmap: RangeMap, p_ne, ref_ne, psi_rad: float, ground_track_rad: float
+        self,
+        rmap: RangeMap,
+        p_ne,
+        ref_ne,
+        psi_rad: float,
+        ground_track_rad: float,
+        ref_is_goal: bool = False,
     ) -> Selection:
         sel = select_path(
             rmap,
@@ -481,6 +531,7 @@ class PathSelector:
             self.half_width_m,
             self.params,
             hover_turn_allowed=self.hover_turns < self.params.max_hover_turns,
+            ref_is_goal=ref_is_goal,
         )
         if sel.mode == Mode.DIRECT:
             self.hover_turns = 0

@@ -685,6 +685,7 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "search_envelope_deg": {"gt": 0, "le": 180},
     "turning_point_margin_m": {"ge": 0, "le": 50},
     "turning_point_jump_m": {"gt": 0, "le": 350},
+    "turning_point_room_widths": {"ge": 0, "le": 10},
     "turning_point_extend_m": {"ge": 0, "le": 350},
     "turning_point_match_m": {"ge": 0, "le": 350},
     "hover_turn_tolerance_deg": {"gt": 0, "lt": 180},
