@@ -147,6 +147,7 @@ def test_contour_only_goes_straight_and_climbs_over():
     assert out.mode == "contour"
     assert out.command.end_ne == out.reference_ne  # on the route, no lateral deviation
     assert out.command.gamma_rad > 0.0 and out.h_cmd_m > H0
+    g.reset()  # (the climb-limited speed would come back at climb_speed_recovery_mps2)
     clear = g.update(*state(n=200.0), 0.0, db_of())
     assert clear.mode == "direct" and clear.command.speed_mps == V
 
@@ -163,3 +164,21 @@ def test_law_factory():
     )
     with pytest.raises(ValueError):
         make_guidance(replace(P, law="nope"), BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams())
+
+
+def test_climb_limited_speed_recovers_at_its_rate():
+    # Contour-only over a 3 m block under the rotor disc (the body 3 m short of the clearance
+    # there): the climb-limited speed is 0. Next cycle the block is gone: the speed comes back
+    # by climb_speed_recovery_mps2 x the cycle at most (1 m/s^2 x 0.1 s), not in one step; with
+    # the key at 0, at once. A cut is always at once.
+    block = db_of((-10, 10, -10, 10, 3.0))
+    for rate, first_back in ((1.0, 0.1), (0.0, V)):
+        params = replace(P, law="contour-only", climb_speed_recovery_mps2=rate)
+        g = make_guidance(params, BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams())
+        assert g.update(*state(), 0.0, block).command.speed_mps == 0.0
+        back = g.update(*state(n=1.0), 0.0, db_of()).command.speed_mps
+        assert back == pytest.approx(first_back)
+        if rate:
+            again = g.update(*state(n=2.0), 0.0, db_of()).command.speed_mps
+            assert again == pytest.approx(0.2)
+            assert g.update(*state(n=3.0), 0.0, block).command.speed_mps == 0.0

@@ -234,3 +234,22 @@ def test_goal_blocked_only_by_unseen_cells_is_flown_direct():
     # An obstacle that blocks the way to the goal is gone round as before.
     m2 = split(patch.copy(), free.copy())
     assert select_path(m2, ORIGIN, REF, 0.0, 0.0, None, HALF, on, ref_is_goal=True).mode != "direct"
+
+
+@pytest.mark.slow
+def test_a_goal_behind_a_wall_nobody_looked_behind_is_reached():
+    # The safety battery's wall start whose last leg ends behind the wall (the route turns
+    # back round it): with Fig. 3's lateral search the helicopter circled the goal, its sensor
+    # looking along the circle, until the time limit; goal_unknown_direct flies to it.
+    from noeflight.scenario.families import walls
+    from noeflight.scenario.load import scenario_from_dict, scenario_to_dict
+    from noeflight.sim.loop import fly
+
+    scene = next(s for s in walls() if s.name == "wall-W14.7m-toward71-0kt")
+    sc = scene.scenario
+    on = fly(sc, sensor_threads=1).summary
+    data = scenario_to_dict(sc)
+    data.setdefault("guidance", {})["goal_unknown_direct"] = False
+    off = fly(scenario_from_dict(data, "<off>"), sensor_threads=1).summary
+    assert on["outcome"] == "reached" and not on["collided"]
+    assert off["outcome"] == "timeout" and not off["collided"]

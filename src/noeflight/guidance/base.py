@@ -84,6 +84,7 @@ class _GuidanceBase:
     def reset(self) -> None:
         self._progress_m = 0.0
         self._h_low_prev: float | None = None
+        self._v_climb_prev: float | None = None  # last cycle's climb-limited speed
         self._mode: Mode | None = None
 
     # ---- shared pieces ----
@@ -147,6 +148,9 @@ class _GuidanceBase:
             P.climb_response_s,
             P.climb_tolerance_m,
         )
+        if P.climb_speed_recovery_mps2 > 0.0 and self._v_climb_prev is not None:
+            v_climb = min(v_climb, self._v_climb_prev + P.climb_speed_recovery_mps2 * self.dt_s)
+        self._v_climb_prev = v_climb
         # the descent limit follows the bare terrain (the prior under the footprint), not the
         # obstacles the footprint brushes: passing a tree is not a descent
         # ... and measures the fall from the terrain-following altitude here (not from where the

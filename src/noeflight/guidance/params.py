@@ -111,9 +111,12 @@ class GuidanceParams:
     # path's corridor (2 x (half-width + safety_margin_m + turning_point_margin_m), 23.6 m for
     # the generic helicopter), so that there is room behind the edge for the helicopter to turn
     # into; a shallower rise (a pocket between crowns that nearly touch, seen past the nearer
-    # one) is part of the face the path passes. The effective jump is the larger of the two;
-    # 0: turning_point_jump_m alone.
-    turning_point_room_widths: float = 1.0
+    # one) is part of the face the path passes. The effective jump is the larger of the two,
+    # for a rise onto an obstacle (path_selection.turning_jumps). 0 (the default):
+    # turning_point_jump_m alone. 1 takes the fig8 family round the whole group in 97 % (57 %
+    # without), but moved a flat-forest flight into a collision through the climb-limited
+    # speed's toggle (climb_speed_recovery_mps2), so it waits for that fix (docs/guidance.md).
+    turning_point_room_widths: float = 0.0
     hover_turn_tolerance_deg: float = 5.0  # "pointing directly at the reference point"
     # Hover-turns allowed per blockage (until the direct path is clear again); the next dead end
     # switches to contour flight: "prefer contour flight in difficult spots over tenacious
@@ -214,6 +217,15 @@ class GuidanceParams:
     # (a third of the 10 ft clearance) is left to that loop instead of slowing down.
     climb_response_s: float = 1.0
     climb_tolerance_m: float = 1.0
+    # After the climb-limited speed has cut the speed, it rises again by at most this much
+    # per second (a cut is at once). The limit is 0 while the body is more than
+    # climb_tolerance_m short over what lies under the disc and the nominal speed once it is
+    # not: in contour flight over crowns it toggled between the two every 0.5-1 s, each toggle
+    # swinging the pitch from braking to accelerating, and the nose-down swings sank the
+    # helicopter onto the next crown (docs/battery.md, the forests' near misses). 0 (the
+    # default): no limit; 1 m/s^2 cut the dense forests' near misses but slowed the steep
+    # hills into timeouts.
+    climb_speed_recovery_mps2: float = 0.0
     # Descent-limited speed (safe_speed.descent_limited_speed): ground more than this
     # below the body's required altitude slows the helicopter so that it can follow it down
     # at max_descent_rate_mps; never below descent_min_speed_mps (being high is not unsafe).

@@ -692,6 +692,7 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "max_hover_turns": {"ge": 0, "le": 100},
     "profile_lookahead_s": {"gt": 0, "le": 60},
     "max_climb_rate_mps": {"gt": 0, "le": 20},
+    "climb_speed_recovery_mps2": {"ge": 0, "le": 100},
     "max_descent_rate_mps": {"gt": 0, "le": 20},
     "stop_decel_mps2": {"gt": 0, "le": 20},
     "stop_reaction_s": {"ge": 0, "le": 10},
