@@ -198,6 +198,8 @@ def turning_jumps(rmap: RangeMap, params: GuidanceParams, half_width_m: float) -
     (what lies behind is not known to be closed: the edge is a turning point as before)."""
     room = turning_jump_m(params, half_width_m)
     base = float(params.turning_point_jump_m)
+    if room <= base:  # the rule off (the default): one threshold for every bin
+        return np.full(rmap.n, base)
     r = rmap.range_m
     obstacle = r < rmap.max_range_m
     if rmap.obstacle_m is not None and rmap.unknown_m is not None:
@@ -269,12 +271,10 @@ def _turning_candidates_numpy(
     half = 0.5 * rmap.step_rad
     if rmap.full_circle:
         r_prev, r_next = np.roll(r, 1), np.roll(r, -1)
+        j_prev, j_next = np.roll(jump, 1), np.roll(jump, -1)
     else:
         r_prev = np.concatenate([[-np.inf], r[:-1]])
         r_next = np.concatenate([r[1:], [-np.inf]])
-    if rmap.full_circle:
-        j_prev, j_next = np.roll(jump, 1), np.roll(jump, -1)
-    else:
         j_prev = np.concatenate([[0.0], jump[:-1]])
         j_next = np.concatenate([jump[1:], [0.0]])
     # Edge with the opening on its left (the obstacle is passed on the helicopter's right).
@@ -462,11 +462,8 @@ def _obstacle_map(rmap: RangeMap) -> RangeMap | None:
 def _blocked_by_unknown_only(rmap: RangeMap, bearing: float, length: float, w: float) -> bool:
     """The corridor is blocked, but only by cells never looked at: the contour latch
     is for climbing over obstacles, so it does not hold then (the search looks again)."""
-    if rmap.obstacle_m is None or rmap.unknown_m is None:
-        return False
-    obstacles = RangeMap(rmap.bearing_rad, rmap.obstacle_m, rmap.max_range_m, rmap.step_rad,
-                         rmap.full_circle)  # fmt: skip
-    return corridor_is_clear(obstacles, bearing, length, w)
+    obstacles = _obstacle_map(rmap)
+    return obstacles is not None and corridor_is_clear(obstacles, bearing, length, w)
 
 
 def _tie_break(
