@@ -2,9 +2,16 @@
 
 import math
 
+import numpy as np
 import pytest
 
-from noeflight.guidance.reference_point import reference_point
+from noeflight.guidance.reference_point import (
+    point_at,
+    project_on_route,
+    reference_point,
+    route_arc_lengths,
+    route_array,
+)
 
 STRAIGHT = [(0.0, 0.0), (400.0, 0.0)]
 CORNER = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0)]
@@ -70,3 +77,40 @@ def test_progress_floor_keeps_the_point_from_running_back():
     ref = reference_point(STRAIGHT, (60.0, 0.0), D, FAR, s_min=80.0, window_m=100.0)
     assert ref.progress_m == pytest.approx(80.0)
     assert ref.point_ne == pytest.approx((110.0, 0.0))
+
+
+def _numpy_projection(route_w, s_cum, p, s_min, s_max):
+    """The numpy form project_on_route had before it was compiled: the reference."""
+    s_min = min(max(s_min, 0.0), float(s_cum[-1]))
+    s_max = max(s_max, s_min)
+    a, d, seg_len = route_w[:-1], np.diff(route_w, axis=0), np.diff(s_cum)
+    t_min = np.clip((s_min - s_cum[:-1]) / seg_len, 0.0, 1.0)
+    t_max = np.clip((s_max - s_cum[:-1]) / seg_len, 0.0, 1.0)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / seg_len**2, t_min, t_max)
+    q = a + t[:, None] * d
+    dist = np.hypot(*(p - q).T)
+    dist = np.where((s_cum[1:] >= s_min) & (s_cum[:-1] <= s_max), dist, np.inf)
+    k = int(np.argmin(dist))
+    return float(s_cum[k] + t[k] * seg_len[k]), q[k], float(dist[k])
+
+
+def test_compiled_projection_and_point_at_equal_the_numpy_forms_bit_for_bit():
+    rng = np.random.default_rng(7)
+    for trial in range(3000):
+        w = route_array(rng.normal(0.0, 300.0, (int(rng.integers(2, 8)), 2)).round(trial % 3))
+        if len(w) < 2:
+            continue
+        s_cum = route_arc_lengths(w)
+        p = rng.normal(0.0, 300.0, 2)
+        s_min = rng.uniform(-50.0, s_cum[-1] + 50.0)
+        s_max = s_min + (math.inf if trial % 4 == 0 else rng.uniform(0.0, 500.0))
+        s, q, dist = project_on_route(w, s_cum, p, s_min, s_max)
+        s0, q0, dist0 = _numpy_projection(w, s_cum, p, s_min, s_max)
+        assert (s, dist) == (s0, dist0) and np.array_equal(q, q0)
+        s = float(rng.uniform(-20.0, s_cum[-1] + 20.0)) if trial % 5 else float(s_cum[1])
+        if s <= 0.0 or s >= s_cum[-1]:
+            want = w[0] if s <= 0.0 else w[-1]
+        else:
+            k = int(np.searchsorted(s_cum, s, side="right")) - 1
+            want = w[k] + (s - s_cum[k]) / (s_cum[k + 1] - s_cum[k]) * (w[k + 1] - w[k])
+        assert np.array_equal(point_at(w, s_cum, s), want)

@@ -296,14 +296,22 @@ def _unknown_kernel(seen, ceiling, n0, e0, cell, pn, pe, bearings, blind, max_ra
     ni, nj = seen.shape
     half_diag = cell * math.sqrt(0.5)
     ds = 0.5 * cell
+    # Dividing by a power of two and multiplying by its reciprocal round the same (both
+    # exact scalings): the 2 m cell takes the multiplication, ~25 % of this kernel's time.
+    pow2 = math.frexp(cell)[0] == 0.5
+    inv = 1.0 / cell
     for k in range(bearings.shape[0]):
         out[k] = max_range
         cb = math.cos(bearings[k])
         sb = math.sin(bearings[k])
         s = blind
         while s < max_range + half_diag:
-            fi = (pn + s * cb - n0) / cell
-            fj = (pe + s * sb - e0) / cell
+            if pow2:
+                fi = (pn + s * cb - n0) * inv
+                fj = (pe + s * sb - e0) * inv
+            else:
+                fi = (pn + s * cb - n0) / cell
+                fj = (pe + s * sb - e0) / cell
             if not (fi >= 0.0 and fj >= 0.0 and fi < ni and fj < nj):
                 out[k] = max(0.0, min(max_range, s - half_diag))  # off the grid: unknown
                 break

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from noeflight._jit import njit
+
 _EPS_M = 1e-9  # legs shorter than this are dropped (repeated waypoints)
 
 
@@ -74,13 +76,24 @@ def route_arc_lengths(route_w: np.ndarray) -> np.ndarray:
 
 def point_at(route_w: np.ndarray, s_cum: np.ndarray, s: float) -> np.ndarray:
     """The route point at arc length ``s`` (clamped to the route's ends)."""
-    if len(route_w) == 1 or s <= 0.0:
-        return route_w[0].copy()
-    if s >= s_cum[-1]:
-        return route_w[-1].copy()
-    k = int(np.searchsorted(s_cum, s, side="right")) - 1
+    n, e = point_at_kernel(route_w, s_cum, float(s))
+    return np.array([n, e])
+
+
+@njit(cache=True)
+def point_at_kernel(route_w, s_cum, s):
+    """``point_at`` compiled: (north, east)."""
+    last = route_w.shape[0] - 1
+    if last == 0 or s <= 0.0:
+        return route_w[0, 0], route_w[0, 1]
+    if s >= s_cum[last]:
+        return route_w[last, 0], route_w[last, 1]
+    k = np.searchsorted(s_cum, s, side="right") - 1
     t = (s - s_cum[k]) / (s_cum[k + 1] - s_cum[k])
-    return route_w[k] + t * (route_w[k + 1] - route_w[k])
+    return (
+        route_w[k, 0] + t * (route_w[k + 1, 0] - route_w[k, 0]),
+        route_w[k, 1] + t * (route_w[k + 1, 1] - route_w[k, 1]),
+    )
 
 
 def project_on_route(
@@ -94,20 +107,39 @@ def project_on_route(
     p = np.asarray(p_ne, dtype=float)[:2]
     if len(route_w) == 1:
         return 0.0, route_w[0].copy(), float(np.hypot(*(p - route_w[0])))
-    s_min = min(max(s_min, 0.0), float(s_cum[-1]))
+    s, qn, qe, dist = project_kernel(
+        route_w, s_cum, float(p[0]), float(p[1]), float(s_min), float(s_max)
+    )
+    return s, np.array([qn, qe]), dist
+
+
+@njit(cache=True)
+def project_kernel(route_w, s_cum, pn, pe, s_min, s_max):
+    """``project_on_route`` compiled (a route of two or more points): (s, north, east,
+    distance) of the closest point of the legs with arc length in [s_min, s_max]. A leg
+    partly inside the window is searched only on that part; the first of equal distances
+    wins. Called every guidance cycle and every plant tick (``sim.flight_stats``): the
+    numpy form of the same arithmetic cost 80-110 us a call on its small arrays."""
+    total = s_cum[s_cum.shape[0] - 1]
+    s_min = min(max(s_min, 0.0), total)
     s_max = max(s_max, s_min)
-    a = route_w[:-1]
-    d = np.diff(route_w, axis=0)
-    seg_len = np.diff(s_cum)
-    t_min = np.clip((s_min - s_cum[:-1]) / seg_len, 0.0, 1.0)
-    t_max = np.clip((s_max - s_cum[:-1]) / seg_len, 0.0, 1.0)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / seg_len**2, t_min, t_max)
-    q = a + t[:, None] * d
-    dist = np.hypot(*(p - q).T)
-    valid = (s_cum[1:] >= s_min) & (s_cum[:-1] <= s_max)  # legs outside the window
-    dist = np.where(valid, dist, np.inf)
-    k = int(np.argmin(dist))
-    return float(s_cum[k] + t[k] * seg_len[k]), q[k], float(dist[k])
+    best_d = math.inf
+    best_s, best_n, best_e = s_min, route_w[0, 0], route_w[0, 1]
+    for k in range(route_w.shape[0] - 1):
+        if s_cum[k + 1] < s_min or s_cum[k] > s_max:
+            continue  # a leg outside the window
+        an, ae = route_w[k, 0], route_w[k, 1]
+        dn, de = route_w[k + 1, 0] - an, route_w[k + 1, 1] - ae
+        seg = s_cum[k + 1] - s_cum[k]
+        t_lo = min(max((s_min - s_cum[k]) / seg, 0.0), 1.0)
+        t_hi = min(max((s_max - s_cum[k]) / seg, 0.0), 1.0)
+        t = ((pn - an) * dn + (pe - ae) * de) / (seg * seg)
+        t = min(max(t, t_lo), t_hi)
+        qn, qe = an + t * dn, ae + t * de
+        d = math.hypot(pn - qn, pe - qe)
+        if d < best_d:
+            best_d, best_s, best_n, best_e = d, s_cum[k] + t * seg, qn, qe
+    return best_s, best_n, best_e, best_d
 
 
 def point_at_distance(

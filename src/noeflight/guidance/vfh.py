@@ -45,7 +45,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import minimum_filter
 
 from noeflight.control.command import PathCommand
 from noeflight.control.params import AutopilotParams
@@ -111,6 +110,9 @@ def window_cells(heights, origin_ne, cell_m, p_ne, vp: VfhParams, rise_min_m: fl
     empty = (np.zeros(0), np.zeros(0), np.zeros(0))
     if i1 <= i0 or j1 <= j0:
         return empty
+    # imported here: scipy.ndimage costs ~0.1-0.17 s to import, paid only by a vfh flight
+    from scipy.ndimage import minimum_filter
+
     sub = np.asarray(heights[i0:i1, j0:j1], dtype=float)
     ground = minimum_filter(sub, size=2 * g + 1, mode="nearest")
     span = vp.rise_full_m - rise_min_m

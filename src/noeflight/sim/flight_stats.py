@@ -26,6 +26,7 @@ import numpy as np
 
 from noeflight._jit import njit
 from noeflight.frames import quat_to_euler
+from noeflight.guidance.reference_point import project_kernel
 from noeflight.vehicle.state import I_PD, I_PE, I_PN, I_VD, I_VE, I_VN, SL_Q
 from noeflight.world.terrain import terrain_eval
 
@@ -66,31 +67,11 @@ def new_accumulator(dt_s: float) -> np.ndarray:
 @njit(cache=True)
 def route_progress(route_w, s_cum, pn, pe, s_min, s_max):
     """Arc length of the closest point of the route's part between arc lengths s_min and
-    s_max (``reference_point.project_on_route``, compiled): a leg outside the window is not
-    searched, one partly inside only on that part."""
-    n_w = route_w.shape[0]
-    if n_w < 2:
+    s_max (``reference_point.project_kernel``, the guidance's own): a leg outside the window
+    is not searched, one partly inside only on that part."""
+    if route_w.shape[0] < 2:
         return 0.0
-    total = s_cum[n_w - 1]
-    s_min = min(max(s_min, 0.0), total)
-    s_max = max(s_max, s_min)
-    best_d = math.inf
-    best_s = s_min
-    for k in range(n_w - 1):
-        if s_cum[k + 1] < s_min or s_cum[k] > s_max:
-            continue
-        an, ae = route_w[k, 0], route_w[k, 1]
-        dn, de = route_w[k + 1, 0] - an, route_w[k + 1, 1] - ae
-        seg = s_cum[k + 1] - s_cum[k]
-        t_lo = min(max((s_min - s_cum[k]) / seg, 0.0), 1.0)
-        t_hi = min(max((s_max - s_cum[k]) / seg, 0.0), 1.0)
-        t = ((pn - an) * dn + (pe - ae) * de) / (seg * seg)
-        t = min(max(t, t_lo), t_hi)
-        d = math.hypot(pn - (an + t * dn), pe - (ae + t * de))
-        if d < best_d:
-            best_d = d
-            best_s = s_cum[k] + t * seg
-    return best_s
+    return project_kernel(route_w, s_cum, pn, pe, s_min, s_max)[0]
 
 
 @njit(cache=True)
