@@ -385,6 +385,16 @@ def _tilt_table(body: BodyShape, max_deg: float = 60.0, step_deg: float = 0.5):
     return ang, out[0], out[1], out[2]
 
 
+@njit(cache=True)
+def _tilt_index(low, room):
+    """The last index of the table ``low`` (the body's lowest point at each tilt, from 0)
+    before the first entry that does not fit in ``room``; 0 when the first does not."""
+    for k in range(low.shape[0]):
+        if not low[k] <= room:
+            return max(k - 1, 0)
+    return low.shape[0] - 1
+
+
 class SafetyLayer:
     """The safety layer of the module docstring, one per flight (it keeps no memory but the
     body's tilt table)."""
@@ -500,16 +510,10 @@ class SafetyLayer:
         ground: the largest angle at which no part of the body comes within
         ``attitude_clearance_m`` of the ground, for nose up, nose down and bank alike."""
         P = self.params
-        room = h_cg_agl_m - P.attitude_clearance_m
+        room = float(h_cg_agl_m - P.attitude_clearance_m)
         lim = self.phi_max_rad
         for low in (self._low_up, self._low_down, self._low_bank):
-            ok = low <= room
-            if not ok[0]:
-                k = 0
-            else:
-                bad = np.nonzero(~ok)[0]
-                k = len(low) - 1 if len(bad) == 0 else int(bad[0]) - 1
-            lim = min(lim, float(self._ang[k]))
+            lim = min(lim, float(self._ang[_tilt_index(low, room)]))
         return max(lim, math.radians(P.min_tilt_deg))
 
     # ------------------------------------------------------------------ the cycle

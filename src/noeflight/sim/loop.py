@@ -415,6 +415,8 @@ class _FlightLoop:
         x = heli.x
         gout = None
         cmd: PathCommand | None = None
+        pc = time.perf_counter
+        t_ap = t_plant = t_judge = t_log = 0.0  # the base ticks' stages since the last flush
         k = 0
         end = self._judge_start(x)
         while end is None:
@@ -444,20 +446,34 @@ class _FlightLoop:
                 cmd = gout.command
             # -- slow loop (Eqs. 1-16, force inverse) and fast loop (attitude law, kinematic
             # inverse), each at its own rate (Sec. II.B): the stick
-            with clock("autopilot"):
-                stick = ap.update(k, x, cmd)
+            # (the base tick's stages are timed inline: three `with clock(...)` blocks cost
+            # ~4 us a tick, 2-4 % of the loop)
+            c0 = pc()
+            stick = ap.update(k, x, cmd)
+            c1 = pc()
+            t_ap += c1 - c0
             if k % log_period == 0:
-                with clock("logging"):
-                    self._log(t, x, gout, self._clearance_at(k, x))
+                self._log(t, x, gout, self._clearance_at(k, x))
+                c0, c1 = c1, pc()
+                t_log += c1 - c0
             if progress is not None and k % progress_every == 0:
                 progress(t, s.max_time_s, self.decisions)
+                c1 = pc()
             # -- integrate: the 6-DOF helicopter over one base tick (Sec. III.A)
-            with clock("plant"):
-                x = self._integrate(k, t, x, stick, gout)
+            x = self._integrate(k, t, x, stick, gout)
+            c2 = pc()
+            t_plant += c2 - c1
             k += 1
             # -- judge the state reached: envelope, goal, clearance to the true world
-            with clock("judge"):
-                end = self._judge(k, x)
+            end = self._judge(k, x)
+            t_judge += pc() - c2
+            if end is not None or k % guidance_period == 0:
+                tot = clock.totals
+                tot["autopilot"] += t_ap
+                tot["plant"] += t_plant
+                tot["judge"] += t_judge
+                tot["logging"] += t_log
+                t_ap = t_plant = t_judge = t_log = 0.0
         return self._finish(k, x, gout, *end)
 
     # ------------------------------------------------------------------ the steps
