@@ -31,7 +31,7 @@ import numpy as np
 
 from noeflight._jit import njit
 from noeflight.world.prims import prim_bbox, prim_project, prim_support
-from noeflight.world.terrain import terrain_eval
+from noeflight.world.terrain import KIND_HILLS, terrain_eval
 
 CORE_DISC = 0
 CORE_SEGMENT = 1
@@ -47,6 +47,23 @@ CONTACT_TOL_M = 1e-9  # |x - y| below this: the sets touch
 N_RIM_SAMPLES = 16
 N_MID_SAMPLES = 8
 N_SEG_SAMPLES = 9
+# Newton's method on the joint core-terrain problem (hills):
+NEWTON_MAX_ITER = 40
+NEWTON_GRAD_TOL_M = 1e-10  # |gradient of |x - y|^2 / 2| at which the minimum is accepted
+# The Newton decrement (the quadratic model's predicted gain) below this fraction of
+# |x - y|^2 / 2: converged, the distance then within ~ this fraction of the local minimum's
+# (well above the rounding of |x - y|^2, ~1e-16 relative, so the line search can resolve it)
+NEWTON_DECREMENT_REL = 1e-13
+ARMIJO_C = 1e-4  # sufficient decrease of the line search
+LINE_SEARCH_MAX_HALVINGS = 40
+HESS_SHIFT_0 = 1e-8  # first diagonal shift tried when the Hessian is not positive definite
+HESS_SHIFT_TRIES = 24  # shifts 0, 1e-8, ..., 1e14: the last one is a gradient step
+CHOL_PIVOT_MIN = 1e-12  # a Cholesky pivot below this: not positive definite
+RIM_REL_TOL = 1e-9  # a disc point this close (relative) to the rim counts as on it
+END_SNAP_REL = 1e-9  # a segment point this close (relative) to an end counts as at it
+# Below this distance the core may touch or cut the ground: the reference decides (it
+# returns the penetration depth its own way); a flight never gets there without a collision.
+CONTACT_FALLBACK_M = 1e-3
 
 
 @njit(cache=True)
@@ -193,17 +210,13 @@ def _terrain_gap(kind, fp, waves, grid, x):
 
 
 @njit(cache=True)
-def core_terrain_distance(core, kind, fp, waves, grid):
-    """Distance between a core and the terrain surface; minus the deepest vertical
-    penetration when part of the core is below the ground."""
-    x = np.empty(3)
-    y = np.empty(3)
-    xa = np.empty(3)
-    ya = np.empty(3)
-    xb = np.empty(3)
-    yb = np.empty(3)
-    nv = np.empty(3)
+def _lowest_point(core, kind, fp, waves, grid, x, e):
+    """The lowest of a sampling of the core by vertical gap, or the core's support point
+    against the terrain normal there when that is lower; its gap is returned, the point put
+    in x (and for a disc the in-plane basis e1, e2 used by the sampling in e)."""
     s = np.empty(3)
+    xb = np.empty(3)
+    nv = np.empty(3)
     best_gap = 1e300
     # samples: disc centre, mid ring, rim; or points along the segment
     if core[0] == CORE_DISC:
@@ -221,6 +234,8 @@ def core_terrain_distance(core, kind, fp, waves, grid):
         e2x = my * e1z - mz * e1y
         e2y = mz * e1x - mx * e1z
         e2z = mx * e1y - my * e1x
+        e[0], e[1], e[2] = e1x, e1y, e1z
+        e[3], e[4], e[5] = e2x, e2y, e2z
         ns = 1 + N_MID_SAMPLES + N_RIM_SAMPLES
         for k in range(ns):
             if k == 0:
@@ -262,6 +277,24 @@ def core_terrain_distance(core, kind, fp, waves, grid):
     if g < best_gap:
         best_gap = g
         x[0], x[1], x[2] = xb[0], xb[1], xb[2]
+    return best_gap
+
+
+@njit(cache=True)
+def core_terrain_distance_reference(core, kind, fp, waves, grid):
+    """Distance between a core and the terrain surface; minus the deepest vertical
+    penetration when part of the core is below the ground (the alternating projections of
+    the module docstring, kept as the reference of :func:`core_terrain_distance`)."""
+    x = np.empty(3)
+    y = np.empty(3)
+    xa = np.empty(3)
+    ya = np.empty(3)
+    xb = np.empty(3)
+    yb = np.empty(3)
+    nv = np.empty(3)
+    s = np.empty(3)
+    e = np.empty(6)
+    best_gap = _lowest_point(core, kind, fp, waves, grid, x, e)
     if best_gap <= 0.0:
         return best_gap
     terrain_foot(kind, fp, waves, grid, x, y)
@@ -302,6 +335,313 @@ def core_terrain_distance(core, kind, fp, waves, grid):
 
 
 @njit(cache=True)
+def _hills_eval2(fp, waves, n, e):
+    """Height of the hills terrain and its first and second derivatives at one point:
+    (h, h_n, h_e, h_nn, h_ne, h_ee), the same sum as ``terrain_eval``'s, one sin and one cos
+    per component."""
+    h = fp[0]
+    hn = 0.0
+    he = 0.0
+    hnn = 0.0
+    hne = 0.0
+    hee = 0.0
+    for k in range(waves.shape[0]):
+        kn = waves[k, 0]
+        ke = waves[k, 1]
+        a = waves[k, 2]
+        arg = kn * n + ke * e + waves[k, 3]
+        ac = a * math.cos(arg)
+        as_ = a * math.sin(arg)
+        h += ac
+        hn -= as_ * kn
+        he -= as_ * ke
+        hnn -= ac * kn * kn
+        hne -= ac * kn * ke
+        hee -= ac * ke * ke
+    return h, hn, he, hnn, hne, hee
+
+
+@njit(cache=True)
+def _newton_direction(H, g, n, L, d):
+    """d = -(H + mu I)^-1 g on the leading n x n block, with mu the smallest of 0,
+    HESS_SHIFT_0 * 10^k that makes the matrix positive definite (Cholesky pivots above
+    CHOL_PIVOT_MIN): a descent direction whatever the curvature."""
+    mu = 0.0
+    ok = False
+    for _ in range(HESS_SHIFT_TRIES):
+        ok = True
+        for j in range(n):
+            sd = H[j, j] + mu
+            for k in range(j):
+                sd -= L[j, k] * L[j, k]
+            if sd <= CHOL_PIVOT_MIN:
+                ok = False
+                break
+            L[j, j] = math.sqrt(sd)
+            for i in range(j + 1, n):
+                v = H[i, j]
+                for k in range(j):
+                    v -= L[i, k] * L[j, k]
+                L[i, j] = v / L[j, j]
+        if ok:
+            break
+        mu = HESS_SHIFT_0 if mu == 0.0 else 10.0 * mu
+    if not ok:
+        for i in range(n):
+            d[i] = -g[i]
+        return
+    for i in range(n):  # L y = -g
+        v = -g[i]
+        for k in range(i):
+            v -= L[i, k] * d[k]
+        d[i] = v / L[i, i]
+    for i in range(n - 1, -1, -1):  # L^T d = y
+        v = d[i]
+        for k in range(i + 1, n):
+            v -= L[k, i] * d[k]
+        d[i] = v / L[i, i]
+
+
+@njit(cache=True)
+def _segment_hills_newton(core, fp, waves, x0):
+    """Local minimum of |x(s) - T(q)|^2 / 2 over the segment's arc length s in [0, L] and
+    the terrain point T(q) = (q_n, q_e, -h(q)), by Newton's method on the joint problem from
+    the core point x0 (q from straight below it); (distance, converged, terrain evaluations)."""
+    ax, ay, az = core[1], core[2], core[3]
+    ux, uy, uz = core[4] - ax, core[5] - ay, core[6] - az
+    ln = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if ln > 0.0:
+        ux, uy, uz = ux / ln, uy / ln, uz / ln
+    s = (x0[0] - ax) * ux + (x0[1] - ay) * uy + (x0[2] - az) * uz
+    s = min(max(s, 0.0), ln)
+    # a start within rounding of an end is at it (else a step out through it stalls)
+    if s <= END_SNAP_REL * ln:
+        s = 0.0
+    elif s >= (1.0 - END_SNAP_REL) * ln:
+        s = ln
+    qn = ax + s * ux
+    qe = ay + s * uy
+    H = np.empty((4, 4))
+    Lc = np.empty((4, 4))
+    g = np.empty(4)
+    d = np.empty(4)
+    h, hn, he, hnn, hne, hee = _hills_eval2(fp, waves, qn, qe)
+    n_eval = 1
+    r0 = ax + s * ux - qn
+    r1 = ay + s * uy - qe
+    r2 = az + s * uz + h
+    F = 0.5 * (r0 * r0 + r1 * r1 + r2 * r2)
+    for _ in range(NEWTON_MAX_ITER):
+        gs = r0 * ux + r1 * uy + r2 * uz
+        gn = -(r0 - hn * r2)
+        ge = -(r1 - he * r2)
+        # s is held at an end while the distance grows inwards from it
+        free = ln > 0.0 and not ((s <= 0.0 and gs > 0.0) or (s >= ln and gs < 0.0))
+        gg = gn * gn + ge * ge + (gs * gs if free else 0.0)
+        if gg <= NEWTON_GRAD_TOL_M * NEWTON_GRAD_TOL_M:
+            return math.sqrt(2.0 * F), True, n_eval
+        hqn = 1.0 + hn * hn + r2 * hnn
+        hqx = hn * he + r2 * hne
+        hqe = 1.0 + he * he + r2 * hee
+        ds = 0.0
+        for _attempt in range(2):
+            if free:
+                H[0, 0] = 1.0
+                H[0, 1] = H[1, 0] = -(ux - hn * uz)
+                H[0, 2] = H[2, 0] = -(uy - he * uz)
+                H[1, 1], H[1, 2], H[2, 1], H[2, 2] = hqn, hqx, hqx, hqe
+                g[0], g[1], g[2] = gs, gn, ge
+                _newton_direction(H, g, 3, Lc, d)
+                ds, dn, de = d[0], d[1], d[2]
+                # a step out through the end it stands at: hold s there instead
+                if (s <= 0.0 and ds < 0.0) or (s >= ln and ds > 0.0):
+                    free = False
+                    continue
+                break
+            H[0, 0], H[0, 1], H[1, 0], H[1, 1] = hqn, hqx, hqx, hqe
+            g[0], g[1] = gn, ge
+            _newton_direction(H, g, 2, Lc, d)
+            ds, dn, de = 0.0, d[0], d[1]
+            break
+        dec = -(gs * ds + gn * dn + ge * de)  # the Newton decrement: the model's gain x 2
+        if dec <= 2.0 * NEWTON_DECREMENT_REL * F:
+            return math.sqrt(2.0 * F), True, n_eval
+        # a step through an end stops at it (the direction stays a descent direction)
+        alpha = 1.0
+        s_end = -1.0
+        if s + ds > ln:
+            alpha = (ln - s) / ds
+            s_end = ln
+        elif s + ds < 0.0:
+            alpha = -s / ds
+            s_end = 0.0
+        accepted = False
+        for ls in range(LINE_SEARCH_MAX_HALVINGS):
+            s1 = s_end if ls == 0 and s_end >= 0.0 else min(max(s + alpha * ds, 0.0), ln)
+            qn1 = qn + alpha * dn
+            qe1 = qe + alpha * de
+            pred = gs * (s1 - s) + gn * (qn1 - qn) + ge * (qe1 - qe)
+            h1, hn1, he1, hnn1, hne1, hee1 = _hills_eval2(fp, waves, qn1, qe1)
+            n_eval += 1
+            t0 = ax + s1 * ux - qn1
+            t1 = ay + s1 * uy - qe1
+            t2 = az + s1 * uz + h1
+            F1 = 0.5 * (t0 * t0 + t1 * t1 + t2 * t2)
+            if pred < 0.0 and F1 <= F + ARMIJO_C * pred:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            return math.sqrt(2.0 * F), False, n_eval
+        s, qn, qe = s1, qn1, qe1
+        h, hn, he, hnn, hne, hee = h1, hn1, he1, hnn1, hne1, hee1
+        r0, r1, r2, F = t0, t1, t2, F1
+    return math.sqrt(2.0 * F), False, n_eval
+
+
+@njit(cache=True)
+def _disc_hills_newton(core, fp, waves, x0, e):
+    """Local minimum of |x - T(q)|^2 / 2 over the disc's points x and the terrain points
+    T(q), by Newton's method on the joint problem from the core point x0 (q from straight
+    below it). Inside, x = c + u e1 + v e2 (four unknowns: u, v, q); on the rim,
+    x = c + R (cos th e1 + sin th e2) (three: the arc length R th, q). A point on the rim
+    steps along it while the distance does not fall inwards (the rim's KKT condition) or
+    while the interior step would leave the disc; an interior step that would leave the disc
+    stops at the rim. (distance, converged, terrain evaluations)."""
+    cx, cy, cz = core[1], core[2], core[3]
+    rad = core[7]
+    rim_in = rad * (1.0 - RIM_REL_TOL)
+    e1x, e1y, e1z, e2x, e2y, e2z = e[0], e[1], e[2], e[3], e[4], e[5]
+    u = (x0[0] - cx) * e1x + (x0[1] - cy) * e1y + (x0[2] - cz) * e1z
+    v = (x0[0] - cx) * e2x + (x0[1] - cy) * e2y + (x0[2] - cz) * e2z
+    th = math.atan2(v, u)
+    if u * u + v * v >= rim_in * rim_in:
+        u, v = rad * math.cos(th), rad * math.sin(th)
+    qn = cx + u * e1x + v * e2x
+    qe = cy + u * e1y + v * e2y
+    H = np.empty((4, 4))
+    Lc = np.empty((4, 4))
+    g = np.empty(4)
+    d = np.empty(4)
+    h, hn, he, hnn, hne, hee = _hills_eval2(fp, waves, qn, qe)
+    n_eval = 1
+    r0 = cx + u * e1x + v * e2x - qn
+    r1 = cy + u * e1y + v * e2y - qe
+    r2 = cz + u * e1z + v * e2z + h
+    F = 0.5 * (r0 * r0 + r1 * r1 + r2 * r2)
+    for _ in range(NEWTON_MAX_ITER):
+        gn = -(r0 - hn * r2)
+        ge = -(r1 - he * r2)
+        hqn = 1.0 + hn * hn + r2 * hnn
+        hqx = hn * he + r2 * hne
+        hqe = 1.0 + he * he + r2 * hee
+        gu = r0 * e1x + r1 * e1y + r2 * e1z
+        gv = r0 * e2x + r1 * e2y + r2 * e2z
+        on_rim = u * u + v * v >= rim_in * rim_in
+        # on the rim: held there while the distance grows inwards (u gu + v gv <= 0)
+        use_rim = on_rim and u * gu + v * gv <= 0.0
+        du = dv = dn = de = gs = 0.0
+        for _attempt in range(2):
+            if use_rim:
+                th = math.atan2(v, u)
+                c, sn = math.cos(th), math.sin(th)
+                wx, wy, wz = c * e1x + sn * e2x, c * e1y + sn * e2y, c * e1z + sn * e2z
+                tx, ty, tz = -sn * e1x + c * e2x, -sn * e1y + c * e2y, -sn * e1z + c * e2z
+                gs = r0 * tx + r1 * ty + r2 * tz
+                # along the rim x'' = -w / R: the curvature term r . x''
+                H[0, 0] = 1.0 - (r0 * wx + r1 * wy + r2 * wz) / rad
+                H[0, 1] = H[1, 0] = -(tx - hn * tz)
+                H[0, 2] = H[2, 0] = -(ty - he * tz)
+                H[1, 1], H[1, 2], H[2, 1], H[2, 2] = hqn, hqx, hqx, hqe
+                g[0], g[1], g[2] = gs, gn, ge
+                _newton_direction(H, g, 3, Lc, d)
+                du, dv, dn, de = d[0], 0.0, d[1], d[2]
+                break
+            H[0, 0], H[0, 1], H[1, 0], H[1, 1] = 1.0, 0.0, 0.0, 1.0
+            H[0, 2] = H[2, 0] = -(e1x - hn * e1z)
+            H[0, 3] = H[3, 0] = -(e1y - he * e1z)
+            H[1, 2] = H[2, 1] = -(e2x - hn * e2z)
+            H[1, 3] = H[3, 1] = -(e2y - he * e2z)
+            H[2, 2], H[2, 3], H[3, 2], H[3, 3] = hqn, hqx, hqx, hqe
+            g[0], g[1], g[2], g[3] = gu, gv, gn, ge
+            _newton_direction(H, g, 4, Lc, d)
+            du, dv, dn, de = d[0], d[1], d[2], d[3]
+            if on_rim and u * du + v * dv > 0.0:  # out through the rim: along it instead
+                use_rim = True
+                continue
+            break
+        if use_rim:
+            dec = -(gs * du + gn * dn + ge * de)  # the Newton decrement: the model's gain x 2
+        else:
+            dec = -(gu * du + gv * dv + gn * dn + ge * de)
+        if dec <= 2.0 * NEWTON_DECREMENT_REL * F:
+            return math.sqrt(2.0 * F), True, n_eval
+        alpha = 1.0
+        if not use_rim:
+            # a step out of the disc stops at the rim: alpha solving |(u, v) + alpha d| = R
+            uu, vv = u + du, v + dv
+            if uu * uu + vv * vv > rad * rad:
+                a2 = du * du + dv * dv
+                b1 = u * du + v * dv
+                c0 = u * u + v * v - rad * rad
+                alpha = max(0.0, (-b1 + math.sqrt(max(b1 * b1 - a2 * c0, 0.0))) / a2)
+        accepted = False
+        for _ in range(LINE_SEARCH_MAX_HALVINGS):
+            qn1 = qn + alpha * dn
+            qe1 = qe + alpha * de
+            if use_rim:
+                th1 = th + alpha * du / rad
+                u1, v1 = rad * math.cos(th1), rad * math.sin(th1)
+                # the first-order change along the rim (arc length), as the model predicts
+                pred = alpha * (gs * du + gn * dn + ge * de)
+            else:
+                u1, v1 = u + alpha * du, v + alpha * dv
+                rho1 = math.sqrt(u1 * u1 + v1 * v1)
+                if rho1 > rad:  # rounding past the rim: back onto it
+                    u1, v1 = u1 * rad / rho1, v1 * rad / rho1
+                pred = gu * (u1 - u) + gv * (v1 - v) + gn * (qn1 - qn) + ge * (qe1 - qe)
+            h1, hn1, he1, hnn1, hne1, hee1 = _hills_eval2(fp, waves, qn1, qe1)
+            n_eval += 1
+            t0 = cx + u1 * e1x + v1 * e2x - qn1
+            t1 = cy + u1 * e1y + v1 * e2y - qe1
+            t2 = cz + u1 * e1z + v1 * e2z + h1
+            F1 = 0.5 * (t0 * t0 + t1 * t1 + t2 * t2)
+            if pred < 0.0 and F1 <= F + ARMIJO_C * pred:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            return math.sqrt(2.0 * F), False, n_eval
+        u, v, qn, qe = u1, v1, qn1, qe1
+        h, hn, he, hnn, hne, hee = h1, hn1, he1, hnn1, hne1, hee1
+        r0, r1, r2, F = t0, t1, t2, F1
+    return math.sqrt(2.0 * F), False, n_eval
+
+
+@njit(cache=True)
+def core_terrain_distance(core, kind, fp, waves, grid):
+    """Distance between a core and the terrain surface; minus the deepest vertical
+    penetration when part of the core is below the ground. On the hills terrain, Newton's
+    method on the joint problem from the reference's start; elsewhere, and whenever Newton
+    does not converge or ends within CONTACT_FALLBACK_M of touching, the reference
+    (:func:`core_terrain_distance_reference`)."""
+    if kind != KIND_HILLS:
+        return core_terrain_distance_reference(core, kind, fp, waves, grid)
+    x = np.empty(3)
+    e = np.empty(6)
+    best_gap = _lowest_point(core, kind, fp, waves, grid, x, e)
+    if best_gap <= 0.0:
+        return best_gap
+    if core[0] == CORE_DISC:
+        dist, ok, _ = _disc_hills_newton(core, fp, waves, x, e)
+    else:
+        dist, ok, _ = _segment_hills_newton(core, fp, waves, x)
+    if not ok or dist < CONTACT_FALLBACK_M:
+        return core_terrain_distance_reference(core, kind, fp, waves, grid)
+    return dist
+
+
+@njit(cache=True)
 def core_bbox(core, out):
     if core[0] == CORE_DISC:
         for i in range(3):
@@ -326,17 +666,12 @@ def _box_gap(a, b):
 
 
 @njit(cache=True)
-def world_clearance(cores, radii, kind, fp, waves, grid, prims, boxes, cell_start, cell_items, gp):
-    """Smallest (distance - radius) over the body's cores against terrain and primitives.
+def _prims_clearance(cores, radii, best, prims, boxes, cell_start, cell_items, gp):
+    """min(best, smallest (distance - radius) over the cores against the primitives).
 
     gp = [n0, e0, cell_m, n_cells_n, n_cells_e] of the uniform culling grid; cell c holds
     the primitives cell_items[cell_start[c]:cell_start[c + 1]].
     """
-    best = 1e300
-    for k in range(cores.shape[0]):
-        d = core_terrain_distance(cores[k], kind, fp, waves, grid) - radii[k]
-        if d < best:
-            best = d
     nn = int(gp[3])
     ne = int(gp[4])
     stamp = np.zeros(prims.shape[0], dtype=np.int8)
@@ -368,6 +703,59 @@ def world_clearance(cores, radii, kind, fp, waves, grid, prims, boxes, cell_star
                     if d < best:
                         best = d
     return best
+
+
+@njit(cache=True)
+def world_clearance_reference(
+    cores, radii, kind, fp, waves, grid, prims, boxes, cell_start, cell_items, gp
+):
+    """Smallest (distance - radius) over the body's cores against terrain and primitives,
+    with the reference terrain distance (:func:`core_terrain_distance_reference`)."""
+    best = 1e300
+    for k in range(cores.shape[0]):
+        d = core_terrain_distance_reference(cores[k], kind, fp, waves, grid) - radii[k]
+        if d < best:
+            best = d
+    return _prims_clearance(cores, radii, best, prims, boxes, cell_start, cell_items, gp)
+
+
+@njit(cache=True)
+def _cores_at(p, R, geom, out):
+    """The cores in W at pose (p, R) from their body-frame rows (:func:`body_geometry`)."""
+    for k in range(geom.shape[0]):
+        out[k, 0] = geom[k, 0]
+        out[k, 7] = geom[k, 7]
+        for i in range(3):
+            a = R[i, 0] * geom[k, 1] + R[i, 1] * geom[k, 2] + R[i, 2] * geom[k, 3]
+            b = R[i, 0] * geom[k, 4] + R[i, 1] * geom[k, 5] + R[i, 2] * geom[k, 6]
+            out[k, 1 + i] = p[i] + a
+            # a disc's normal turns with the body; a segment's far end moves with it
+            out[k, 4 + i] = b if geom[k, 0] == CORE_DISC else p[i] + b
+
+
+@njit(cache=True)
+def world_clearance(
+    p, R, geom, radii, kind, fp, waves, grid, prims, boxes, cell_start, cell_items, gp
+):
+    """The body's clearance at pose (p, R): smallest (distance - radius) over its cores
+    (``geom``, ``radii`` from :func:`body_geometry`) against the terrain
+    (:func:`core_terrain_distance`) and the primitives (culling grid gp, as in
+    :func:`_prims_clearance`)."""
+    cores = np.empty((geom.shape[0], CORE_WIDTH))
+    _cores_at(p, R, geom, cores)
+    best = 1e300
+    for k in range(cores.shape[0]):
+        d = core_terrain_distance(cores[k], kind, fp, waves, grid) - radii[k]
+        if d < best:
+            best = d
+    return _prims_clearance(cores, radii, best, prims, boxes, cell_start, cell_items, gp)
+
+
+def body_geometry(body) -> tuple[np.ndarray, np.ndarray]:
+    """The body's cores in B, one row each as :func:`body_cores` gives them in W (a disc's
+    normal in place of its W normal), and their swept radii: prepared once per body."""
+    cores, radii = body_cores(np.zeros(3), np.eye(3), body)
+    return np.ascontiguousarray(cores), np.ascontiguousarray(radii)
 
 
 def build_cull_grid(prims: np.ndarray, extent, cell_m: float):
@@ -434,3 +822,25 @@ def body_cores(p_W, R_WB, body) -> tuple[np.ndarray, np.ndarray]:
     if extra:
         cores = np.vstack([cores, np.asarray(extra)])
     return cores, np.asarray(radii, dtype=float)
+
+
+def reference_clearance(world, p_W, R_WB, body) -> float:
+    """``world.clearance`` by the reference path (Python cores, the alternating-projection
+    terrain distance): what the tests and benchmarks/bench_world.py compare against."""
+    cores, radii = body_cores(p_W, R_WB, body)
+    r = world._trepr
+    return float(
+        world_clearance_reference(
+            cores,
+            radii,
+            r.kind,
+            r.fp,
+            r.waves,
+            r.grid,
+            world.prims,
+            world._boxes,
+            world._cell_start,
+            world._cell_items,
+            world._gp,
+        )
+    )

@@ -448,12 +448,18 @@ class World:
         """Smallest distance (m) between the body (rotor disc, fuselage capsule) at pose
         (p_W, R_WB) and the true world (terrain, every object), from the exact shapes.
         Zero or negative means contact."""
-        cores, radii = C.body_cores(p_W, R_WB, body)
+        # the body's cores in B, prepared once per body (a frozen dataclass: the same object
+        # is the same shape)
+        g = getattr(self, "_clearance_body", None)
+        if g is None or g[0] is not body:
+            g = self._clearance_body = (body, *C.body_geometry(body))
         r = self._trepr
         return float(
             C.world_clearance(
-                cores,
-                radii,
+                np.ascontiguousarray(p_W, dtype=float),
+                np.ascontiguousarray(R_WB, dtype=float),
+                g[1],
+                g[2],
                 r.kind,
                 r.fp,
                 r.waves,
