@@ -47,6 +47,10 @@ CONTACT_TOL_M = 1e-9  # |x - y| below this: the sets touch
 N_RIM_SAMPLES = 16
 N_MID_SAMPLES = 8
 N_SEG_SAMPLES = 9
+_RIM_COS = np.cos(2.0 * np.pi * np.arange(N_RIM_SAMPLES) / N_RIM_SAMPLES)
+_RIM_SIN = np.sin(2.0 * np.pi * np.arange(N_RIM_SAMPLES) / N_RIM_SAMPLES)
+_MID_COS = np.cos(2.0 * np.pi * np.arange(N_MID_SAMPLES) / N_MID_SAMPLES)
+_MID_SIN = np.sin(2.0 * np.pi * np.arange(N_MID_SAMPLES) / N_MID_SAMPLES)
 # Newton's method on the joint core-terrain problem (hills):
 NEWTON_MAX_ITER = 40
 NEWTON_GRAD_TOL_M = 1e-10  # |gradient of |x - y|^2 / 2| at which the minimum is accepted
@@ -362,6 +366,110 @@ def _hills_eval2(fp, waves, n, e):
 
 
 @njit(cache=True)
+def _lowest_point_hills(core, fp, waves, x, e):
+    """:func:`_lowest_point` on the hills terrain, the same samples (same order, same
+    choice) at about a third of the cost: the heights of points on a line or in symmetric
+    pairs about a centre come from a few sines and cosines by the angle-sum formulas, where
+    ``terrain_eval`` takes a sine and a cosine per point. The gaps agree with the reference's
+    to rounding (~1e-13 m)."""
+    nw = waves.shape[0]
+    if core[0] == CORE_DISC:
+        mx, my, mz = core[4], core[5], core[6]
+        # the reference's in-plane pair
+        if abs(mz) < 0.9:
+            hx, hy, hz = 0.0, 0.0, 1.0
+        else:
+            hx, hy, hz = 1.0, 0.0, 0.0
+        e1x = my * hz - mz * hy
+        e1y = mz * hx - mx * hz
+        e1z = mx * hy - my * hx
+        m1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+        e1x, e1y, e1z = e1x / m1, e1y / m1, e1z / m1
+        e2x = my * e1z - mz * e1y
+        e2y = mz * e1x - mx * e1z
+        e2z = mx * e1y - my * e1x
+        e[0], e[1], e[2] = e1x, e1y, e1z
+        e[3], e[4], e[5] = e2x, e2y, e2z
+        rad = core[7]
+        # heights: [centre, mid ring (N_MID), rim (N_RIM)], the reference's order
+        hs = np.full(1 + N_MID_SAMPLES + N_RIM_SAMPLES, fp[0])
+        for k in range(nw):
+            kn, ke, a = waves[k, 0], waves[k, 1], waves[k, 2]
+            arg = kn * core[1] + ke * core[2] + waves[k, 3]
+            ca, sa = a * math.cos(arg), a * math.sin(arg)
+            b1 = kn * e1x + ke * e1y
+            b2 = kn * e2x + ke * e2y
+            hs[0] += ca
+            # mid ring angle i and i + N_MID/2 are opposite (argument offsets +-y); the rim
+            # at the same angle has twice the offset (the double-angle formulas)
+            for i in range(N_MID_SAMPLES // 2):
+                y = 0.5 * rad * (b1 * _MID_COS[i] + b2 * _MID_SIN[i])
+                cy, sy = math.cos(y), math.sin(y)
+                hs[1 + i] += ca * cy - sa * sy
+                hs[1 + i + N_MID_SAMPLES // 2] += ca * cy + sa * sy
+                c2, s2 = 1.0 - 2.0 * sy * sy, 2.0 * sy * cy
+                j = 2 * i
+                hs[1 + N_MID_SAMPLES + j] += ca * c2 - sa * s2
+                hs[1 + N_MID_SAMPLES + j + N_RIM_SAMPLES // 2] += ca * c2 + sa * s2
+            for i in range(N_MID_SAMPLES // 2):  # the rim's odd angles, in opposite pairs
+                j = 2 * i + 1
+                y = rad * (b1 * _RIM_COS[j] + b2 * _RIM_SIN[j])
+                cy, sy = math.cos(y), math.sin(y)
+                hs[1 + N_MID_SAMPLES + j] += ca * cy - sa * sy
+                hs[1 + N_MID_SAMPLES + j + N_RIM_SAMPLES // 2] += ca * cy + sa * sy
+        best_gap = 1e300
+        for k in range(hs.shape[0]):
+            if k == 0:
+                r, cs, sn = 0.0, 1.0, 0.0
+            elif k <= N_MID_SAMPLES:
+                r, cs, sn = 0.5 * rad, _MID_COS[k - 1], _MID_SIN[k - 1]
+            else:
+                r, cs, sn = rad, _RIM_COS[k - 1 - N_MID_SAMPLES], _RIM_SIN[k - 1 - N_MID_SAMPLES]
+            pz = core[3] + r * cs * e1z + r * sn * e2z
+            g = -pz - hs[k]
+            if g < best_gap:
+                best_gap = g
+                x[0] = core[1] + r * cs * e1x + r * sn * e2x
+                x[1] = core[2] + r * cs * e1y + r * sn * e2y
+                x[2] = pz
+    else:
+        # points a + t (b - a), t = k / (N - 1): arguments in arithmetic progression
+        hs = np.full(N_SEG_SAMPLES, fp[0])
+        f = 1.0 / (N_SEG_SAMPLES - 1.0)
+        for k in range(nw):
+            kn, ke, a = waves[k, 0], waves[k, 1], waves[k, 2]
+            arg = kn * core[1] + ke * core[2] + waves[k, 3]
+            dlt = f * (kn * (core[4] - core[1]) + ke * (core[5] - core[2]))
+            c, sn = math.cos(arg), math.sin(arg)
+            cd, sd = math.cos(dlt), math.sin(dlt)
+            for i in range(N_SEG_SAMPLES):
+                hs[i] += a * c
+                c, sn = c * cd - sn * sd, sn * cd + c * sd
+        best_gap = 1e300
+        for i in range(N_SEG_SAMPLES):
+            t = i / (N_SEG_SAMPLES - 1.0)
+            pz = core[3] + t * (core[6] - core[3])
+            g = -pz - hs[i]
+            if g < best_gap:
+                best_gap = g
+                x[0] = core[1] + t * (core[4] - core[1])
+                x[1] = core[2] + t * (core[5] - core[2])
+                x[2] = pz
+    # the lowest point against the local normal (conditional-gradient start)
+    _, gn, ge, _, _, _ = _hills_eval2(fp, waves, x[0], x[1])
+    w = math.sqrt(1.0 + gn * gn + ge * ge)
+    s = np.empty(3)
+    xb = np.empty(3)
+    s[0], s[1], s[2] = gn / w, ge / w, 1.0 / w  # down the terrain normal (NED)
+    core_support(core, s, xb)
+    g = -xb[2] - _hills_eval2(fp, waves, xb[0], xb[1])[0]
+    if g < best_gap:
+        best_gap = g
+        x[0], x[1], x[2] = xb[0], xb[1], xb[2]
+    return best_gap
+
+
+@njit(cache=True)
 def _newton_direction(H, g, n, L, d):
     """d = -(H + mu I)^-1 g on the leading n x n block, with mu the smallest of 0,
     HESS_SHIFT_0 * 10^k that makes the matrix positive definite (Cholesky pivots above
@@ -629,9 +737,10 @@ def core_terrain_distance(core, kind, fp, waves, grid):
         return core_terrain_distance_reference(core, kind, fp, waves, grid)
     x = np.empty(3)
     e = np.empty(6)
-    best_gap = _lowest_point(core, kind, fp, waves, grid, x, e)
-    if best_gap <= 0.0:
-        return best_gap
+    best_gap = _lowest_point_hills(core, fp, waves, x, e)
+    # a sample at or near the ground: the reference decides, from its own samples
+    if best_gap <= CONTACT_FALLBACK_M:
+        return core_terrain_distance_reference(core, kind, fp, waves, grid)
     if core[0] == CORE_DISC:
         dist, ok, _ = _disc_hills_newton(core, fp, waves, x, e)
     else:
