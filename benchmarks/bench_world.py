@@ -1,6 +1,8 @@
 """Benchmark of the true world's hot paths on a Fig. 6-like scene (about 300 trees on hills,
 a 1 km route): World.cast_rays against embreex alone on the same scene (1 and 2 threads),
-and World.clearance near trees.
+World.clearance near trees, and World.clearance against the reference path it replaced
+(``clearance.reference_clearance``) on the same flight-like poses, as a ratio (the
+flight's body: rotor, fuselage, tail rotor, skids).
 
 Run: .venv/bin/python benchmarks/bench_world.py
 """
@@ -12,8 +14,11 @@ import time
 
 import numpy as np
 
+from noeflight.frames import euler_to_quat, quat_to_dcm
 from noeflight.scenario.load import loads_scenario
-from noeflight.vehicle.geometry import BodyShape
+from noeflight.vehicle.geometry import BodyShape, body_shape
+from noeflight.vehicle.params import VEHICLE_MODELS
+from noeflight.world import clearance as C
 from noeflight.world.build import build_world
 
 SCENARIO = """
@@ -37,6 +42,7 @@ min_spacing_m = 8
 PIXELS = 128
 FOV_DEG = 60.0
 REPEAT = 50
+CLEARANCE_ROUNDS = 7  # new and reference alternated, the median of each printed
 BODY = BodyShape((0.0, 0.0, -1.5), 6.7, 0.1, (4.0, 0.0, 0.3), (-8.0, 0.0, -0.6), 0.9, 1.2)
 
 
@@ -112,6 +118,44 @@ def main():
     print(
         f"clearance among trees:     {1e6 * t_c:7.1f} us / query (median clearance "
         f"{np.median(vals):.2f} m)"
+    )
+
+    clearance_vs_reference(world)
+
+
+def clearance_vs_reference(world):
+    """Per-call World.clearance and the reference on the same poses: along the route at
+    NOE heights (skids 2-8 m up) with flight-like attitudes, alternated CLEARANCE_ROUNDS
+    times (the machine's load reaches both alike); medians and their ratio."""
+    body = body_shape(VEHICLE_MODELS["generic"]())
+    rng = np.random.default_rng(1)
+    wps = np.array([[0, 0], [400, 0], [700, 300], [1000, 300]], float)
+    poses = []
+    for k in range(600):
+        leg = k % 3
+        t = rng.uniform()
+        n, e = wps[leg] + t * (wps[leg + 1] - wps[leg]) + rng.normal(0, 5, 2)
+        psi = math.atan2(*(wps[leg + 1] - wps[leg])[::-1])
+        up = float(world.ground_height(n, e)) + body.skid_below_cg_m + rng.uniform(2, 8)
+        R = quat_to_dcm(euler_to_quat(*rng.normal(0, 0.08, 2), psi + rng.normal(0, 0.1)))
+        poses.append((np.array([n, e, -up]), R))
+    new = [world.clearance(p, R, body) for p, R in poses]
+    ref = [C.reference_clearance(world, p, R, body) for p, R in poses]
+    t_new, t_ref = [], []
+    for _ in range(CLEARANCE_ROUNDS):
+        t = time.perf_counter()
+        for p, R in poses:
+            world.clearance(p, R, body)
+        t_new.append((time.perf_counter() - t) / len(poses))
+        t = time.perf_counter()
+        for p, R in poses:
+            C.reference_clearance(world, p, R, body)
+        t_ref.append((time.perf_counter() - t) / len(poses))
+    tn, tr = float(np.median(t_new)), float(np.median(t_ref))
+    diff = np.abs(np.subtract(new, ref)).max()
+    print(
+        f"clearance, flight poses:   {1e6 * tn:7.1f} us / call, reference {1e6 * tr:.1f} us "
+        f"(x{tr / tn:.2f} faster; {len(poses)} poses, largest difference {diff:.1e} m)"
     )
 
 
