@@ -1,9 +1,11 @@
 """Clearance between the helicopter's body and the true world, from the exact shapes.
 
-The body (``noeflight.vehicle.geometry.BodyShape``) is two convex cores, each swept by a
-radius: the rotor disc (a flat disc, swept by its half-thickness) and the fuselage
-(a segment, swept by the capsule radius). The clearance of a part is
-``distance(core, world) - radius``; the body's clearance is the smaller of the two.
+The body (``noeflight.vehicle.geometry.BodyShape``) is convex cores, each swept by a
+radius: the rotor disc (a flat disc, swept by its half-thickness), the fuselage (a segment,
+swept by the capsule radius) and, when the body has them, the tail-rotor disc and the skid
+tubes (segments). The clearance of a part is ``distance(core, world) - radius``; the body's
+clearance is the smallest. The cores are kept in B (:func:`body_geometry`, once per body)
+and posed in the compiled call (:func:`world_clearance`): no Python per call.
 
 Distance from a core to a convex primitive: alternating projections between the two convex
 sets (each step projects onto the other set, so |x - y| never increases), accelerated by a
@@ -11,16 +13,40 @@ conditional-gradient candidate (the core's support point against the current nor
 solves the plane case in one step), stopped by the duality-gap certificate
 ``ub - lb < CERT_TOL_M`` where ``lb = min_core n.x - max_prim n.y`` for the separating
 direction n (a lower bound for convex sets). The answer is the upper bound ``ub`` (a pair of
-points realising it), so it is within CERT_TOL_M of the exact distance.
+points realising it), so it is within CERT_TOL_M of the exact distance. Primitives are
+culled by a grid and by their boxes grown by the best clearance so far (a valid bound).
 
-Distance from a core to the terrain (a height field, not convex): the same iteration with
-the terrain's exact closest point (Gauss-Newton on |x - (n, e, h(n, e))|^2, converged to
-``GN_TOL_M``), started from the lowest of a polar sampling of the core by vertical gap.
-The iteration stops when the distance no longer decreases (``STALL_TOL_M``) or the local
-tangent-plane certificate closes. Exact when the terrain is flat or a plane; on curved
-terrain it finds the local minimum nearest the lowest sample (checked against brute-force
-dense sampling in the tests, to < 1 cm). When a sample of the core is at or below the
-ground the answer is minus the deepest vertical penetration (contact).
+Distance from a core to the terrain (a height field, not convex), two methods from the same
+start, the lowest of a polar sampling of the core by vertical gap (or the core's support
+point against the terrain normal there when lower):
+
+- The reference (:func:`core_terrain_distance_reference`, flat and grid terrain, and the
+  fallback): alternating projections with the terrain's exact closest point (Gauss-Newton
+  on |x - (n, e, h(n, e))|^2, converged to ``GN_TOL_M``), stopped when the distance no
+  longer decreases (``STALL_TOL_M``) or the local tangent-plane certificate closes. Exact
+  when the terrain is flat or a plane. Its convergence is linear, slow when the core is
+  nearly parallel to the terrain (every level flight state): it then stalls up to ~1 mm
+  above the minimum on short steep hills.
+- Hills (:func:`core_terrain_distance`): Newton's method on the joint problem
+  min |x(s) - T(q)|^2 / 2 over the core's parameters s (a segment's arc length; a disc's
+  in-plane coordinates, or its rim's arc length) and the terrain point
+  T(q) = (q_n, q_e, -h(q)), with the terrain's second derivatives (:func:`_hills_eval2`),
+  a diagonal shift where the Hessian is not positive definite, an Armijo line search, the
+  segment's ends and the disc's rim as active constraints (KKT sign of the gradient). It
+  stops when the Newton decrement is below ``NEWTON_DECREMENT_REL`` of |x - y|^2 / 2:
+  quadratic convergence, 3-5 terrain evaluations, the local minimum to ~1e-12 relative. The
+  answer is always a realised pair of points (never more room than there is) and never
+  above the start's vertical gap (a descent method). The start samples cost a third of the
+  reference's (:func:`_lowest_point_hills`: angle-sum formulas, same samples and choice).
+  The reference decides instead whenever a sample is within ``CONTACT_FALLBACK_M`` of the
+  ground, Newton ends there, or it does not converge: contact answers are the reference's.
+
+Both find the local minimum nearest the start; on curved terrain that is checked against
+brute-force dense sampling and an optimiser in the tests (to < 1 cm), and the two against
+each other over thousands of flight and random poses (tests/test_clearance_speed.py: equal
+within 1e-4 m, or the Newton one lower and above no realised pair). When a sample of the
+core is at or below the ground the answer is minus the deepest vertical penetration
+(contact).
 """
 
 from __future__ import annotations
