@@ -195,6 +195,8 @@ class World:
         self._pool: ThreadPoolExecutor | None = None
         self._embreex_scene = None
         self._packets: PacketScene | None = None
+        # (body, cores in B, radii) of the last clearance's body (C.body_geometry, once per body)
+        self._clearance_body: tuple | None = None
         self._build_mesh(terrain_spacing_m)
         self.ray_caster_fallback: str | None = None
         self._caster_asked = ray_caster
@@ -445,12 +447,13 @@ class World:
 
     # ------------------------------------------------------------------ clearance
     def clearance(self, p_W, R_WB, body) -> float:
-        """Smallest distance (m) between the body (rotor disc, fuselage capsule) at pose
-        (p_W, R_WB) and the true world (terrain, every object), from the exact shapes.
+        """Smallest distance (m) between the body (rotor disc, fuselage capsule, and the tail
+        rotor and skid tubes when it has them) at pose (p_W, R_WB) and the true world
+        (terrain, every object), from the exact shapes.
         Zero or negative means contact."""
         # the body's cores in B, prepared once per body (a frozen dataclass: the same object
         # is the same shape)
-        g = getattr(self, "_clearance_body", None)
+        g = self._clearance_body
         if g is None or g[0] is not body:
             g = self._clearance_body = (body, *C.body_geometry(body))
         r = self._trepr
