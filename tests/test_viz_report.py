@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import base64
+import json
 import math
 
 import numpy as np
@@ -15,7 +17,10 @@ from noeflight.viz.view3d import (
     GLYPH_NOSE_M,
     GLYPH_RING_POINTS,
     figure_3d,
+    figure_3d_dict,
     glyph_points,
+    plotly_template,
+    to_json,
     tree_proxy,
 )
 from synthetic_flight import synthetic_result
@@ -116,3 +121,70 @@ def test_3d_view_frames_and_size_for_a_fig6_sized_flight():
     n_end = result.column("north_m")[-1]
     assert np.nanmean(np.asarray(last.y, dtype=float)) == pytest.approx(n_end, abs=1.0)
     assert len(fig.to_json()) < 8e6
+
+
+def _page_figure(text: str) -> tuple[list, dict, list]:
+    """The data, layout and frames that report.html hands to plotly.js, as JSON values."""
+    dec = json.JSONDecoder()
+    j = text.index("Plotly.newPlot(") + len("Plotly.newPlot(")
+    j = text.index(",", j) + 1  # past the div id
+    data, j = dec.raw_decode(text, text.index("[", j))
+    layout, j = dec.raw_decode(text, text.index("{", j))
+    j = text.index("Plotly.addFrames(", j)
+    frames, _ = dec.raw_decode(text, text.index("[", j))
+    return data, layout, frames
+
+
+_DTYPES = {"f4": "<f4", "u2": "<u2", "u4": "<u4"}
+
+
+def _decoded(spec) -> np.ndarray:
+    return np.frombuffer(base64.b64decode(spec["bdata"]), dtype=_DTYPES[spec["dtype"]])
+
+
+def test_the_page_holds_the_3d_figure(written):
+    """The plain-dict figure goes into the page whole: the same traces in the same order, the
+    track and the trees' mesh as typed arrays that decode to the log's and the scene's
+    numbers, the helicopter's frames, and the look of plotly.py's default template."""
+    result, out, _ = written
+    fig = figure_3d_dict(result, scene_from_result(result))
+    data, layout, frames = _page_figure((out / "report.html").read_text(encoding="utf-8"))
+    names = [(t["type"], t["name"]) for t in fig["data"]]
+    assert [(t["type"], t["name"]) for t in data] == names
+    assert names[:4] == [
+        ("surface", "terrain"),
+        ("mesh3d", "trees"),
+        ("scatter3d", "nominal route"),
+        ("scatter3d", "flown track"),
+    ]
+    assert names[-1] == ("scatter3d", "helicopter")
+    track = data[3]
+    np.testing.assert_array_equal(_decoded(track["x"]), np.float32(result.column("east_m")))
+    np.testing.assert_array_equal(_decoded(track["customdata"]), np.float32(result.column("t_s")))
+    assert track["hovertemplate"] == fig["data"][3]["hovertemplate"]
+    trees = data[1]
+    assert trees["i"]["dtype"] == "u2"  # a small mesh's indices in 2 bytes
+    np.testing.assert_array_equal(_decoded(trees["k"]), fig["data"][1]["k"])
+    assert len(frames) == len(fig["frames"]) == 300
+    assert all(f["traces"] == [len(data) - 1] for f in frames)
+    assert layout["template"] == plotly_template("plotly")
+    assert layout["scene"]["xaxis"]["title"] == {"text": "east (m)"}
+
+
+def test_the_dict_figure_is_a_valid_plotly_figure():
+    """plotly.py's own validation takes the dict (it raises on any unknown property or bad
+    value), and gives the layout template that graph_objects.Figure puts in by default."""
+    import plotly.graph_objects as go
+
+    result = synthetic_result()
+    fig = figure_3d(result, scene_from_result(result))  # go.Figure(figure_3d_dict(...))
+    assert isinstance(fig, go.Figure)
+    assert [t.type for t in fig.data][:2] == ["surface", "mesh3d"]
+    assert fig.layout.template == go.Figure().layout.template
+    assert fig.layout.scene.zaxis.title.text == "altitude (m)"
+
+
+def test_page_json_cannot_close_its_script():
+    text = to_json({"title": "</script><!-- x"})
+    assert "<" not in text and ">" not in text
+    assert json.loads(text) == {"title": "</script><!-- x"}

@@ -73,6 +73,9 @@ class VizParams:
     animation_max_frames: int = 300  # helicopter animation frames (decimated from the log)
     vertical_exaggeration: float = 3.0  # NOE heights (~10 m) over ~1 km are flat at 1:1
     view_height_px: int = 640
+    # plotly.py's layout template (its package_data/templates/<name>.json), the look that
+    # graph_objects.Figure gives by default
+    view3d_template: str = "plotly"
     # -- movie -----------------------------------------------------------------------------
     movie_size_px: tuple[int, int] = (640, 480)
     movie_fps: int = 20

@@ -115,18 +115,11 @@ def plotly_js() -> str:
 
 def view_3d_html(result, scene: Scene, params: VizParams) -> str:
     """The interactive 3D view as an HTML fragment (its data as JSON, no plotly.js)."""
-    from .view3d import figure_3d
+    from .view3d import figure_3d_dict, figure_3d_html
 
-    fig = figure_3d(result, scene, params)
-    return fig.to_html(
-        full_html=False,
-        include_plotlyjs=False,
-        div_id=DIV_ID,
-        auto_play=False,
-        default_height=f"{params.view_height_px}px",
-        default_width="100%",
-        config={"responsive": True, "displaylogo": False},
-    )
+    fig = figure_3d_dict(result, scene, params)
+    config = {"responsive": True, "displaylogo": False}
+    return figure_3d_html(fig, DIV_ID, config, params.view_height_px)
 
 
 def build_report_html(

@@ -5,8 +5,15 @@ Sizes are kept in check for a self-contained page (cli.md: report.html): the ter
 sampled at no finer than ``mesh_min_cell_m`` and no more than ``mesh_max_cells`` per side,
 the objects are one Mesh3d trace per kind (their own meshes, or low-poly proxies when those
 exceed ``max_triangles_per_kind``), the animation has at most ``animation_max_frames``
-frames, and each frame carries only the helicopter's small glyph. Arrays are float32 (plotly
-writes numpy arrays as base64 typed arrays).
+frames, and each frame carries only the helicopter's small glyph. Arrays are float32 (and mesh
+indices the narrowest unsigned integers that hold them), written as plotly.js's base64 typed
+arrays.
+
+The figure is built as plain dicts and lists (``figure_3d_dict``), the JSON that plotly.js
+takes, and written with ``json`` (``figure_3d_html``): plotly.py's ``graph_objects`` validate
+every property on assignment, which took ~10x the time of everything else here (0.9 s for
+fig6). ``figure_3d`` gives the same figure as a ``plotly.graph_objects.Figure`` for whoever
+wants one (a notebook); building it validates the dict.
 
 Plot axes: x east, y north, z altitude up (metres). Heights are exaggerated by
 ``vertical_exaggeration`` in the display (NOE heights over a kilometre look flat at 1:1).
@@ -14,10 +21,12 @@ Plot axes: x east, y north, z altitude up (metres). Heights are exaggerated by
 
 from __future__ import annotations
 
+import base64
+import json
 import math
+import pkgutil
 
 import numpy as np
-import plotly.graph_objects as go
 
 from noeflight.guidance.modes import Mode
 from noeflight.units import DEG_TO_RAD
@@ -57,6 +66,14 @@ KIND_COLOURS = {"tree": "#2e6b2e", "house": "#9c5a45", "pole": "#555555", "wire"
 
 def _f32(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float32)
+
+
+def _index(a) -> np.ndarray:
+    """Mesh vertex indices in the narrowest unsigned type that holds them (plotly.py narrows
+    its int64 the same way): fig6's trees have 40 k vertices, half the bytes of int32."""
+    a = np.asarray(a)
+    top = int(a.max()) if a.size else 0
+    return a.astype(np.uint16 if top <= np.iinfo(np.uint16).max else np.uint32)
 
 
 # -- object proxies -----------------------------------------------------------------------
@@ -162,8 +179,9 @@ def glyph_points(p_neh, phi, theta, psi, rotor_radius_m: float) -> np.ndarray:
     return np.stack([e0 + ned[1], n0 + ned[0], h0 - ned[2]], axis=1)
 
 
-def _glyph_trace(pts: np.ndarray) -> go.Scatter3d:
-    return go.Scatter3d(
+def _glyph_trace(pts: np.ndarray) -> dict:
+    return dict(
+        type="scatter3d",
         x=_f32(pts[:, 0]),
         y=_f32(pts[:, 1]),
         z=_f32(pts[:, 2]),
@@ -175,7 +193,22 @@ def _glyph_trace(pts: np.ndarray) -> go.Scatter3d:
 
 
 # -- the figure ---------------------------------------------------------------------------
-def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figure:
+def plotly_template(name: str) -> dict:
+    """The layout template ``name`` as plotly.py ships it (package_data/templates): what a
+    ``graph_objects.Figure`` puts into its layout when none is given."""
+    return json.loads(pkgutil.get_data("plotly", f"package_data/templates/{name}.json"))
+
+
+def figure_3d(result, scene: Scene, params: VizParams | None = None):
+    """``figure_3d_dict`` as a ``plotly.graph_objects.Figure`` (validated)."""
+    import plotly.graph_objects as go
+
+    return go.Figure(figure_3d_dict(result, scene, params))
+
+
+def figure_3d_dict(result, scene: Scene, params: VizParams | None = None) -> dict:
+    """The 3D view as plotly.js takes it: {"data": traces, "layout": ..., "frames": ...},
+    plain dicts and lists with numpy arrays for the data."""
     params = params or VizParams()
     t = np.asarray(result.column("t_s"), dtype=float)
     n = np.asarray(result.column("north_m"), dtype=float)
@@ -193,7 +226,8 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
     coarse = VizParams(terrain_cell_m=cell, terrain_max_cells=params.mesh_max_cells)
     e_ax, n_ax, H = terrain_grid(scene, bounds, coarse)
     traces = [
-        go.Surface(
+        dict(
+            type="surface",
             x=_f32(e_ax),
             y=_f32(n_ax),
             z=_f32(H),
@@ -207,13 +241,14 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
     for kind, mesh in object_meshes(scene, params).items():
         v = mesh.vertices_neh
         traces.append(
-            go.Mesh3d(
+            dict(
+                type="mesh3d",
                 x=_f32(v[:, 1]),
                 y=_f32(v[:, 0]),
                 z=_f32(v[:, 2]),
-                i=mesh.faces[:, 0].astype(np.int32),
-                j=mesh.faces[:, 1].astype(np.int32),
-                k=mesh.faces[:, 2].astype(np.int32),
+                i=_index(mesh.faces[:, 0]),
+                j=_index(mesh.faces[:, 1]),
+                k=_index(mesh.faces[:, 2]),
                 color=KIND_COLOURS.get(kind, "#666666"),
                 flatshading=True,
                 name=f"{kind}s",
@@ -228,7 +263,8 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
             ys += [w.a_neh[0], w.b_neh[0], np.nan]
             zs += [w.a_neh[2], w.b_neh[2], np.nan]
         traces.append(
-            go.Scatter3d(
+            dict(
+                type="scatter3d",
                 x=_f32(xs),
                 y=_f32(ys),
                 z=_f32(zs),
@@ -247,7 +283,8 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
     rn, re_ = np.concatenate(rn), np.concatenate(re_)
     rh = np.asarray(scene.height(rn, re_), dtype=float) + scene.clearance_m
     traces.append(
-        go.Scatter3d(
+        dict(
+            type="scatter3d",
             x=_f32(re_),
             y=_f32(rn),
             z=_f32(rh),
@@ -257,7 +294,8 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
         )
     )
     traces.append(
-        go.Scatter3d(
+        dict(
+            type="scatter3d",
             x=_f32(e),
             y=_f32(n),
             z=_f32(h),
@@ -274,7 +312,8 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
             continue
         en, ee, eh = interp_at(ts, t, n, e, h)
         traces.append(
-            go.Scatter3d(
+            dict(
+                type="scatter3d",
                 x=_f32(ee),
                 y=_f32(en),
                 z=_f32(eh),
@@ -297,7 +336,7 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
             att = (ang["phi_deg"][i], ang["theta_deg"][i], ang["psi_deg"][i])
             pts = glyph_points((n[i], e[i], h[i]), *att, rotor_r)
             name = f"{t[i]:.1f}"
-            frames.append(go.Frame(data=[_glyph_trace(pts)], traces=[heli_index], name=name))
+            frames.append(dict(data=[_glyph_trace(pts)], traces=[heli_index], name=name))
             steps.append(
                 dict(
                     method="animate",
@@ -305,14 +344,15 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
                     args=[[name], dict(mode="immediate", frame=dict(duration=0, redraw=True))],
                 )
             )
-        traces.append(frames[0].data[0])
-    fig = go.Figure(data=traces, frames=frames)
+        traces.append(frames[0]["data"][0])
     span_e, span_n = e_max - e_min, n_max - n_min
     h_lo = float(np.nanmin(H))
     h_hi = float(max(np.nanmax(h) if h.size else h_lo, h_lo + 1.0, _objects_top(scene, h_lo)))
     span_h = (h_hi - h_lo) * params.vertical_exaggeration
     big = max(span_e, span_n, 1.0)
-    fig.update_layout(
+    layout = dict(
+        # plotly.py's default look, which graph_objects.Figure would have put in
+        template=plotly_template(params.view3d_template),
         height=params.view_height_px,
         margin=dict(l=0, r=0, t=30, b=0),
         title=dict(
@@ -322,11 +362,13 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
         # grey, as the top view's: the white route line must show in its swatch
         legend=dict(x=0.0, y=0.95, bgcolor=LEGEND_BGCOLOR),
         scene=dict(
-            xaxis=dict(title="east (m)", range=[e_min, e_max]),
-            yaxis=dict(title="north (m)", range=[n_min, n_max]),
+            xaxis=dict(title=dict(text="east (m)"), range=[e_min, e_max]),
+            yaxis=dict(title=dict(text="north (m)"), range=[n_min, n_max]),
             # the altitude axis is short (NOE heights over a km): few ticks, or they overlap
             zaxis=dict(
-                title="altitude (m)", range=[h_lo, h_hi], nticks=altitude_ticks(span_h / big)
+                title=dict(text="altitude (m)"),
+                range=[h_lo, h_hi],
+                nticks=altitude_ticks(span_h / big),
             ),
             aspectmode="manual",
             aspectratio=dict(x=span_e / big, y=span_n / big, z=max(span_h / big, 0.05)),
@@ -334,7 +376,7 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
         ),
     )
     if frames:
-        fig.update_layout(
+        layout.update(
             updatemenus=[
                 dict(
                     type="buttons",
@@ -375,7 +417,55 @@ def figure_3d(result, scene: Scene, params: VizParams | None = None) -> go.Figur
                 )
             ],
         )
-    return fig
+    return dict(data=traces, layout=layout, frames=frames)
+
+
+# -- the page fragment --------------------------------------------------------------------
+_TYPED = {"float32": "f4", "float64": "f8", "uint8": "u1", "uint16": "u2", "uint32": "u4"}
+_TYPED.update({"int8": "i1", "int16": "i2", "int32": "i4"})
+
+
+def _json_default(o):
+    """numpy arrays as plotly.js typed-array specs (base64 of the little-endian bytes, what
+    plotly.py writes too; 4 bytes per float32 is shorter than its decimal text), numpy
+    scalars as numbers."""
+    if isinstance(o, np.ndarray):
+        code = _TYPED.get(o.dtype.name)
+        if code is None or o.size == 0:
+            return o.tolist()
+        data = np.ascontiguousarray(o, dtype=o.dtype.newbyteorder("<"))
+        spec = {"dtype": code, "bdata": base64.b64encode(data.tobytes()).decode("ascii")}
+        if o.ndim > 1:
+            spec["shape"] = ", ".join(str(k) for k in o.shape)
+        return spec
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
+
+
+def to_json(obj) -> str:
+    """``obj`` as JSON to go inside a <script>: no "<" or ">" (so no "</script>" or "<!--"
+    from a scenario's name can end the script early)."""
+    text = json.dumps(obj, separators=(",", ":"), default=_json_default)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e")
+
+
+def figure_3d_html(fig: dict, div_id: str, config: dict, height_px: int) -> str:
+    """The figure ``fig`` (``figure_3d_dict``) as an HTML fragment drawn by plotly.js (which
+    the page loads before it): the div and the script that plots it and adds its frames,
+    as plotly.py's ``to_html(full_html=False, include_plotlyjs=False, auto_play=False)``."""
+    frames = fig.get("frames")
+    then = (
+        f".then(function(){{Plotly.addFrames('{div_id}', {to_json(frames)});}})" if frames else ""
+    )
+    return (
+        f'<div style="height:{height_px}px; width:100%;">'
+        f'<div id="{div_id}" class="plotly-graph-div" style="height:100%; width:100%;"></div>'
+        "<script>window.PLOTLYENV=window.PLOTLYENV || {};"
+        f'if (document.getElementById("{div_id}")) {{'
+        f'Plotly.newPlot("{div_id}", {to_json(fig["data"])}, {to_json(fig["layout"])}, '
+        f"{json.dumps(config)}){then}}};</script></div>"
+    )
 
 
 def _objects_top(scene: Scene, default: float) -> float:
