@@ -142,3 +142,41 @@ def test_snapshot_names_sort_by_time():
         "snapshot_040.0s",
         "snapshot_100.0s",
     ]
+
+
+@pytest.mark.parametrize("name", ["altitude", "decisions"])
+def test_png_has_the_pixels_savefig_gives(flight, tmp_path, name):
+    """save_png (RGB, zlib's run-length strategy) writes the pixels of matplotlib's own PNG."""
+    import matplotlib.image as mpimg
+    from PIL import Image
+
+    from noeflight.viz.png import save_png
+
+    result, scene = flight
+    params = VizParams()
+    fig = PLOTS[name](result, scene, params)
+    ours, theirs = tmp_path / "ours.png", tmp_path / "theirs.png"
+    save_png(fig, ours, params)
+    fig.savefig(theirs, dpi=params.dpi)
+    plt.close(fig)
+    with Image.open(ours) as im:
+        assert im.mode == "RGB"  # the figure is opaque: no alpha channel
+        assert im.info["dpi"] == pytest.approx((params.dpi, params.dpi), abs=0.05)  # (per metre)
+    a, b = mpimg.imread(ours), mpimg.imread(theirs)
+    assert a.shape[:2] == b.shape[:2]
+    np.testing.assert_array_equal(a, b[..., :3])
+
+
+def test_png_of_a_transparent_figure_keeps_its_alpha(tmp_path):
+    import matplotlib.image as mpimg
+
+    from noeflight.viz.png import save_png
+
+    fig = plt.figure(figsize=(2, 1), dpi=VizParams().dpi)
+    fig.patch.set_alpha(0.0)
+    fig.add_axes((0.1, 0.1, 0.8, 0.8)).plot([0, 1], [0, 1])
+    path = save_png(fig, tmp_path / "clear.png")
+    plt.close(fig)
+    img = mpimg.imread(path)
+    assert img.shape == (VizParams().dpi, 2 * VizParams().dpi, 4)
+    assert img[..., 3].min() == 0.0  # the see-through face is still see-through

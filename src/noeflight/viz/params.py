@@ -50,6 +50,11 @@ class VizParams:
     topview_max_height_in: float = 12.0
     topview_min_height_in: float = 4.0
     plot_size_in: tuple[float, float] = (10.0, 4.0)  # each time-history plot
+    # PNG compression (png.save_png): zlib's run-length strategy (3, Z_RLE) is ~3x faster
+    # than its default (0) on these flat fills and lines, and the files are smaller than
+    # matplotlib's; the level then hardly matters
+    png_zlib_strategy: int = 3
+    png_compress_level: int = 6
     margin_m: float = 40.0  # map margin around the route and the track
     # obstacles this close to the route and track's box are on the map whole (fig7's group)
     map_objects_reach_m: float = 100.0

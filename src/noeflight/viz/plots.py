@@ -18,6 +18,7 @@ from noeflight.guidance.modes import Mode  # noqa: E402
 from noeflight.units import KT_TO_MPS, RAD_TO_DEG  # noqa: E402
 
 from .params import DECISION_COLOURS, PLOT_NAMES, VizParams  # noqa: E402
+from .png import save_png  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .track import cumulative_distance, mode_segments  # noqa: E402
 
@@ -205,7 +206,7 @@ def save_plot(name: str, result, scene: Scene, out_dir, params: VizParams | None
     params = params or VizParams()
     fig = PLOTS[name](result, scene, params)
     path = Path(out_dir) / f"{name}.png"
-    fig.savefig(path, dpi=params.dpi)
+    save_png(fig, path, params)
     plt.close(fig)
     return path
 

@@ -218,6 +218,7 @@ def _draw(job: tuple):
     import matplotlib.pyplot as plt
 
     from .plots import save_plot, snapshot_figure, snapshot_name
+    from .png import save_png
     from .topview import save_topview
 
     result, scene, params, out = _JOB
@@ -235,7 +236,7 @@ def _draw(job: tuple):
     snap = result.snapshots[job[1]]
     fig = snapshot_figure(snap, params)
     path = out / f"{snapshot_name(snap.t)}.png"
-    fig.savefig(path, dpi=params.dpi)
+    save_png(fig, path, params)
     plt.close(fig)
     return job, path
 

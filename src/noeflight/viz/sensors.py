@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .params import VizParams  # noqa: E402
+from .png import save_png  # noqa: E402
 
 SENSORS_FILE = "sensors.png"
 
@@ -85,7 +86,7 @@ def _max_duties(result) -> dict[str, float]:
 
 def save_sensors(result, out_path, params: VizParams | None = None):
     fig = plot_sensors(result, params)
-    fig.savefig(out_path, dpi=(params or VizParams()).dpi)
+    save_png(fig, out_path, params or VizParams())
     plt.close(fig)
     return out_path
 

@@ -26,6 +26,7 @@ from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E4
 from noeflight.guidance.modes import Mode  # noqa: E402
 
 from .params import DECISION_COLOURS, DECISION_MARKERS, VizParams  # noqa: E402
+from .png import save_png  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .track import grid_axis, interp_at, map_bounds  # noqa: E402
 
@@ -303,6 +304,6 @@ def save_topview(result, scene: Scene, path, params: VizParams | None = None):
     follow ``ax.transData`` exactly (no tight bounding box)."""
     params = params or VizParams()
     fig, _ = draw_topview(result, scene, params)
-    fig.savefig(path, dpi=params.dpi)
+    save_png(fig, path, params)
     plt.close(fig)
     return path
