@@ -139,8 +139,13 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None, ax=None)
         dy=float(n_ax[1] - n_ax[0]),
         blend_mode="soft",
     )
+    # float32 RGBA: matplotlib would add the alpha itself and resample in float64, a third
+    # slower for no visible difference (at most 1 of 255 in a channel)
+    rgba = np.empty(rgb.shape[:2] + (4,), dtype=np.float32)
+    rgba[..., :3] = rgb
+    rgba[..., 3] = 1.0
     ax.imshow(
-        rgb,
+        rgba,
         origin="lower",
         extent=(e_min, e_max, n_min, n_max),
         interpolation="bilinear",
