@@ -180,3 +180,45 @@ def test_png_of_a_transparent_figure_keeps_its_alpha(tmp_path):
     img = mpimg.imread(path)
     assert img.shape == (VizParams().dpi, 2 * VizParams().dpi, 4)
     assert img[..., 3].min() == 0.0  # the see-through face is still see-through
+
+
+def test_column_is_the_logs_column(flight):
+    """track.column reads what result.column gives, for every column of the log, and for a
+    column in several chunks that start inside their buffers."""
+    import pyarrow as pa
+
+    from noeflight.viz.track import column
+
+    result, _ = flight
+    for name in result.log.column_names:
+        if name != "mode":
+            ours = column(result, name)
+            np.testing.assert_array_equal(ours, result.column(name), err_msg=name)
+            assert ours.dtype == result.column(name).dtype, name
+    whole = pa.array(np.arange(10.0))
+    chunked = pa.chunked_array([whole.slice(2, 3), whole.slice(7)])
+    sliced = type(result)(**{**result.__dict__, "log": pa.table({"x": chunked})})
+    np.testing.assert_array_equal(column(sliced, "x"), [2.0, 3.0, 4.0, 7.0, 8.0, 9.0])
+    with_nulls = type(result)(**{**result.__dict__, "log": pa.table({"x": [1.0, None]})})
+    np.testing.assert_array_equal(column(with_nulls, "x"), [1.0, np.nan])
+
+
+def test_column_does_not_import_pandas():
+    """pyarrow's to_numpy imports pandas (0.5 s in each drawing worker); track.column does not.
+    The table is built from buffers, as the recorder builds the log, so nothing else does."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import numpy as np, pyarrow as pa\n"
+        "from types import SimpleNamespace\n"
+        "from noeflight.viz.track import column\n"
+        "a = np.arange(4.0)\n"
+        "col = pa.Array.from_buffers(pa.float64(), 4, [None, pa.py_buffer(a)])\n"
+        "r = SimpleNamespace(log=pa.Table.from_arrays([col], names=['x']))\n"
+        "assert column(r, 'x').tolist() == [0.0, 1.0, 2.0, 3.0]\n"
+        "print('pandas' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "False", out.stderr[-2000:]

@@ -26,7 +26,7 @@ from matplotlib.patches import Circle  # noqa: E402
 from .params import VizParams  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .topview import DECISION_MARKERS_ZORDER, ROTOR_RINGS_ZORDER, draw_topview  # noqa: E402
-from .track import cumulative_distance  # noqa: E402
+from .track import column, cumulative_distance  # noqa: E402
 
 FFMPEG = "ffmpeg"
 MOVIE_DPI = 100  # pixels = inches x this: 640 x 480 at 6.4 x 4.8 in
@@ -45,11 +45,11 @@ def write_movie(result, scene: Scene, path, params: VizParams | None = None) -> 
     params = params or VizParams()
     if shutil.which(FFMPEG) is None:
         raise MovieError("ffmpeg is not installed (Debian package ffmpeg)")
-    t = np.asarray(result.column("t_s"), dtype=float)
-    n = np.asarray(result.column("north_m"), dtype=float)
-    e = np.asarray(result.column("east_m"), dtype=float)
-    h = np.asarray(result.column("h_m"), dtype=float)
-    ht = np.asarray(result.column("h_terrain_m"), dtype=float)
+    t = np.asarray(column(result, "t_s"), dtype=float)
+    n = np.asarray(column(result, "north_m"), dtype=float)
+    e = np.asarray(column(result, "east_m"), dtype=float)
+    h = np.asarray(column(result, "h_m"), dtype=float)
+    ht = np.asarray(column(result, "h_terrain_m"), dtype=float)
     ok = np.isfinite(n) & np.isfinite(e) & np.isfinite(h)
     t, n, e, h, ht = t[ok], n[ok], e[ok], h[ok], ht[ok]
     modes = np.asarray(result.log.column("mode").to_pylist(), dtype=object)[ok]
@@ -95,7 +95,7 @@ def write_movie(result, scene: Scene, path, params: VizParams | None = None) -> 
     disc = Circle((e[0], n[0]), rotor_r, fill=False, edgecolor="red", lw=1.5, zorder=9)
     ax.add_patch(disc)
     (nose,) = ax.plot([], [], color="red", lw=1.5, zorder=9)
-    psi = np.radians(np.nan_to_num(np.asarray(result.column("psi_deg"), dtype=float)[ok]))
+    psi = np.radians(np.nan_to_num(np.asarray(column(result, "psi_deg"), dtype=float)[ok]))
 
     cmd = [
         FFMPEG, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba",

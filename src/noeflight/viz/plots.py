@@ -20,7 +20,7 @@ from noeflight.units import KT_TO_MPS, RAD_TO_DEG  # noqa: E402
 from .params import DECISION_COLOURS, PLOT_NAMES, VizParams  # noqa: E402
 from .png import save_png  # noqa: E402
 from .scene import Scene  # noqa: E402
-from .track import cumulative_distance, mode_segments  # noqa: E402
+from .track import column, cumulative_distance, mode_segments  # noqa: E402
 
 TERRAIN_COLOUR = "#8b6b3d"
 DB_COLOUR = "#4c4c4c"
@@ -31,7 +31,7 @@ BAND_COLOUR = "#f2c14e"
 
 
 def _col(result, name: str) -> np.ndarray:
-    return np.asarray(result.column(name), dtype=float)
+    return np.asarray(column(result, name), dtype=float)
 
 
 def _figure(params: VizParams, rows: int = 1, height_scale: float = 1.0):

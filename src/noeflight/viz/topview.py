@@ -28,7 +28,7 @@ from noeflight.guidance.modes import Mode  # noqa: E402
 from .params import DECISION_COLOURS, DECISION_MARKERS, VizParams  # noqa: E402
 from .png import save_png  # noqa: E402
 from .scene import Scene  # noqa: E402
-from .track import grid_axis, interp_at, map_bounds  # noqa: E402
+from .track import column, grid_axis, interp_at, map_bounds  # noqa: E402
 
 # Terrain colours: low green to high tan, muted so that the obstacles and lines stand out.
 TERRAIN_CMAP = LinearSegmentedColormap.from_list(
@@ -106,9 +106,9 @@ def draw_topview(result, scene: Scene, params: VizParams | None = None, ax=None)
     into ``ax`` when given (one scale in both directions; its figure's layout is the
     caller's), else into a figure of its own sized to the map."""
     params = params or VizParams()
-    t = result.column("t_s")
-    n = result.column("north_m")
-    e = result.column("east_m")
+    t = column(result, "t_s")
+    n = column(result, "north_m")
+    e = column(result, "east_m")
     ok = np.isfinite(n) & np.isfinite(e)
     bounds = map_bounds(
         scene.route_ne,

@@ -4,6 +4,35 @@ from __future__ import annotations
 
 import numpy as np
 
+# Arrow's fixed-width number types that column() reads straight from their buffers
+_ARROW_NUMBERS = {
+    "double": np.float64,
+    "float": np.float32,
+    "int64": np.int64,
+    "int32": np.int32,
+    "int16": np.int16,
+    "int8": np.int8,
+}
+
+
+def column(result, name: str) -> np.ndarray:
+    """``result.column(name)``, the log's column as a numpy array, read from the Arrow
+    buffers: pyarrow's own conversion to numpy imports pandas (0.5 s, in each worker process
+    of write_outputs that draws). Columns with nulls or of other types go through
+    ``result.column``."""
+    log = getattr(result, "log", None)
+    if log is None or not hasattr(log, "column"):
+        return np.asarray(result.column(name))
+    col = log.column(name)
+    dtype = _ARROW_NUMBERS.get(str(col.type))
+    if dtype is None or col.null_count:
+        return np.asarray(result.column(name))
+    parts = []
+    for chunk in col.chunks:
+        data = np.frombuffer(chunk.buffers()[1], dtype=dtype)
+        parts.append(data[chunk.offset : chunk.offset + len(chunk)])
+    return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
+
 
 def cumulative_distance(n: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Horizontal distance flown up to each sample (m), 0 at the first."""

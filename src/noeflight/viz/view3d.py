@@ -34,7 +34,7 @@ from noeflight.units import DEG_TO_RAD
 from .params import DECISION_COLOURS, VIEW3D_DIV_ID, VizParams
 from .scene import Mesh, Scene, merge_meshes
 from .topview import terrain_grid
-from .track import interp_at, map_bounds
+from .track import column, interp_at, map_bounds
 
 DIV_ID = VIEW3D_DIV_ID
 PROXY_SIDES = 8  # low-poly crowns: an octagonal double cone
@@ -210,14 +210,14 @@ def figure_3d_dict(result, scene: Scene, params: VizParams | None = None) -> dic
     """The 3D view as plotly.js takes it: {"data": traces, "layout": ..., "frames": ...},
     plain dicts and lists with numpy arrays for the data."""
     params = params or VizParams()
-    t = np.asarray(result.column("t_s"), dtype=float)
-    n = np.asarray(result.column("north_m"), dtype=float)
-    e = np.asarray(result.column("east_m"), dtype=float)
-    h = np.asarray(result.column("h_m"), dtype=float)
+    t = np.asarray(column(result, "t_s"), dtype=float)
+    n = np.asarray(column(result, "north_m"), dtype=float)
+    e = np.asarray(column(result, "east_m"), dtype=float)
+    h = np.asarray(column(result, "h_m"), dtype=float)
     ok = np.isfinite(n) & np.isfinite(e) & np.isfinite(h)
     t, n, e, h = t[ok], n[ok], e[ok], h[ok]
     ang = {
-        c: np.nan_to_num(np.asarray(result.column(c), dtype=float)[ok]) * DEG_TO_RAD
+        c: np.nan_to_num(np.asarray(column(result, c), dtype=float)[ok]) * DEG_TO_RAD
         for c in ("phi_deg", "theta_deg", "psi_deg")
     }
     bounds = map_bounds(scene.route_ne, n, e, params.margin_m, params.map_min_aspect)
