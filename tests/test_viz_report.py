@@ -188,3 +188,26 @@ def test_page_json_cannot_close_its_script():
     text = to_json({"title": "</script><!-- x"})
     assert "<" not in text and ">" not in text
     assert json.loads(text) == {"title": "</script><!-- x"}
+
+
+def test_the_3d_view_and_the_page_need_neither_matplotlib_nor_plotly_py():
+    """The page's plotly.js and the 3D view's template are read from plotly's package data, and
+    the 3D view's module imports numpy helpers only: the view3d job and the page cost no
+    import of matplotlib (0.3 s) or plotly.py (50 ms)."""
+    import subprocess
+    import sys
+
+    from plotly.offline import get_plotlyjs
+
+    code = (
+        "import sys\n"
+        "from noeflight.viz.report import plotly_js\n"
+        "from noeflight.viz.view3d import figure_3d_dict, plotly_template\n"
+        "print(len(plotly_js()), len(plotly_template('plotly')))\n"
+        "print(sorted({'matplotlib', 'plotly'} & set(sys.modules)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    sizes, imported = out.stdout.strip().splitlines()
+    assert imported == "[]"
+    assert int(sizes.split()[0]) == len(get_plotlyjs())

@@ -107,10 +107,11 @@ def _events_rows(events) -> str:
 
 
 def plotly_js() -> str:
-    """plotly.min.js of the installed plotly package (inlined once in the page)."""
-    from plotly.offline import get_plotlyjs
+    """plotly.min.js of the installed plotly package (inlined once in the page): the file
+    ``plotly.offline.get_plotlyjs`` reads."""
+    from .view3d import plotly_package_data
 
-    return get_plotlyjs()
+    return plotly_package_data("plotly.min.js").decode("utf-8")
 
 
 def view_3d_html(result, scene: Scene, params: VizParams) -> str:
@@ -215,16 +216,16 @@ _JOB: tuple | None = None
 def _draw(job: tuple):
     """One picture of the flight in _JOB: ("topview",), ("plot", name), ("snapshot", i) or
     ("view3d",). Returns (job, path or HTML fragment)."""
+    result, scene, params, out = _JOB
+    kind = job[0]
+    if kind == "view3d":  # (needs no matplotlib)
+        return job, view_3d_html(result, scene, params)
     import matplotlib.pyplot as plt
 
     from .plots import save_plot, snapshot_figure, snapshot_name
     from .png import save_png
     from .topview import save_topview
 
-    result, scene, params, out = _JOB
-    kind = job[0]
-    if kind == "view3d":
-        return job, view_3d_html(result, scene, params)
     if kind == "topview":
         return job, save_topview(result, scene, out / TOPVIEW_FILE, params)
     if kind == "plot":

@@ -28,7 +28,7 @@ from noeflight.guidance.modes import Mode  # noqa: E402
 from .params import DECISION_COLOURS, DECISION_MARKERS, VizParams  # noqa: E402
 from .png import save_png  # noqa: E402
 from .scene import Scene  # noqa: E402
-from .track import column, grid_axis, interp_at, map_bounds  # noqa: E402
+from .track import column, interp_at, map_bounds, terrain_grid  # noqa: E402
 
 # Terrain colours: low green to high tan, muted so that the obstacles and lines stand out.
 TERRAIN_CMAP = LinearSegmentedColormap.from_list(
@@ -43,16 +43,6 @@ LEGEND_FACE = "#c8c8c8"
 SCALE_BAR_STEPS_M = (5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 SCALE_BAR_FRACTION = 0.2  # the scale bar is about this fraction of the map's larger side
 SCALE_BAR_MAX_WIDTH = 0.4  # ... but never wider than this fraction of its width
-
-
-def terrain_grid(scene: Scene, bounds, params: VizParams):
-    """Terrain altitude on a regular grid: (e_axis, n_axis, H) with H[i, j] = h(n_i, e_j)."""
-    n_min, n_max, e_min, e_max = bounds
-    n_ax = grid_axis(n_min, n_max, params.terrain_cell_m, params.terrain_max_cells)
-    e_ax = grid_axis(e_min, e_max, params.terrain_cell_m, params.terrain_max_cells)
-    N, E = np.meshgrid(n_ax, e_ax, indexing="ij")
-    H = np.asarray(scene.height(N.ravel(), E.ravel()), dtype=float).reshape(N.shape)
-    return e_ax, n_ax, H
 
 
 def nice_scale_length(width_m: float, height_m: float) -> float:

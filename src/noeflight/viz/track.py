@@ -1,8 +1,15 @@
-"""Small pure helpers on a flight's log, shared by the pictures."""
+"""Small pure helpers on a flight's log and terrain, shared by the pictures (numpy only: the
+3D view, drawn with neither matplotlib nor plotly.py, uses them too)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from .params import VizParams
+    from .scene import Scene
 
 # Arrow's fixed-width number types that column() reads straight from their buffers
 _ARROW_NUMBERS = {
@@ -105,3 +112,14 @@ def grid_axis(lo: float, hi: float, cell_m: float, max_cells: int) -> np.ndarray
     cells = max(2, min(max_cells, int(np.ceil(span / cell_m))))
     step = span / cells
     return lo + step * (np.arange(cells) + 0.5)
+
+
+def terrain_grid(scene: Scene, bounds, params: VizParams):
+    """Terrain altitude on a regular grid: (e_axis, n_axis, H) with H[i, j] = h(n_i, e_j),
+    sampled at ``params.terrain_cell_m``, at most ``params.terrain_max_cells`` per side."""
+    n_min, n_max, e_min, e_max = bounds
+    n_ax = grid_axis(n_min, n_max, params.terrain_cell_m, params.terrain_max_cells)
+    e_ax = grid_axis(e_min, e_max, params.terrain_cell_m, params.terrain_max_cells)
+    N, E = np.meshgrid(n_ax, e_ax, indexing="ij")
+    H = np.asarray(scene.height(N.ravel(), E.ravel()), dtype=float).reshape(N.shape)
+    return e_ax, n_ax, H

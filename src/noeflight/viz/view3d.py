@@ -22,9 +22,11 @@ Plot axes: x east, y north, z altitude up (metres). Heights are exaggerated by
 from __future__ import annotations
 
 import base64
+import importlib.util
 import json
 import math
 import pkgutil
+from pathlib import Path
 
 import numpy as np
 
@@ -33,8 +35,7 @@ from noeflight.units import DEG_TO_RAD
 
 from .params import DECISION_COLOURS, VIEW3D_DIV_ID, VizParams
 from .scene import Mesh, Scene, merge_meshes
-from .topview import terrain_grid
-from .track import column, interp_at, map_bounds
+from .track import column, interp_at, map_bounds, terrain_grid
 
 DIV_ID = VIEW3D_DIV_ID
 PROXY_SIDES = 8  # low-poly crowns: an octagonal double cone
@@ -193,10 +194,21 @@ def _glyph_trace(pts: np.ndarray) -> dict:
 
 
 # -- the figure ---------------------------------------------------------------------------
+def plotly_package_data(path: str) -> bytes:
+    """A file of plotly.py's package_data (plotly.min.js, the templates), read without
+    importing plotly (50 ms, most of it narwhals)."""
+    spec = importlib.util.find_spec("plotly")
+    if spec is not None and spec.submodule_search_locations:
+        file = Path(next(iter(spec.submodule_search_locations))) / "package_data" / path
+        if file.is_file():
+            return file.read_bytes()
+    return pkgutil.get_data("plotly", f"package_data/{path}")  # (a zipped install)
+
+
 def plotly_template(name: str) -> dict:
     """The layout template ``name`` as plotly.py ships it (package_data/templates): what a
     ``graph_objects.Figure`` puts into its layout when none is given."""
-    return json.loads(pkgutil.get_data("plotly", f"package_data/templates/{name}.json"))
+    return json.loads(plotly_package_data(f"templates/{name}.json"))
 
 
 def figure_3d(result, scene: Scene, params: VizParams | None = None):
