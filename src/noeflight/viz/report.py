@@ -207,6 +207,12 @@ def build_report_html(
     return "\n".join(parts)
 
 
+# The job order of write_outputs: seconds of each picture for fig6 (3341 log rows, 300 trees),
+# one process, matplotlib imported: topview 0.30, a snapshot ~0.3, plots acceleration 0.27,
+# sticks 0.21, altitude 0.16, attitude 0.15, decisions 0.11, speed 0.10; view3d 0.05.
+_PLOTS_COSTLIEST_FIRST = ("acceleration", "sticks", "altitude", "attitude", "decisions", "speed")
+assert sorted(_PLOTS_COSTLIEST_FIRST) == sorted(PLOT_NAMES)
+
 # The pictures of write_outputs, drawn by picture_processes forked workers: the flight's
 # result, scene, parameters and folder are read from here by the children (set just before
 # the fork, so that nothing large is pickled: a job is its name).
@@ -272,11 +278,14 @@ def write_outputs(
     out.mkdir(parents=True, exist_ok=True)
     if scene is None:
         scene = scene_from_result(result, world=getattr(result, "world", None))
-    # the costliest first, so that the workers finish together
-    jobs = [("view3d",), ("topview",)] + [("plot", name) for name in PLOT_NAMES]
-    jobs += [("snapshot", i) for i in range(len(result.snapshots))]
+    # the costliest first (each worker takes the next job when free), so that the workers
+    # finish together
+    jobs = [("topview",)] + [("snapshot", i) for i in range(len(result.snapshots))]
+    jobs += [("plot", name) for name in _PLOTS_COSTLIEST_FIRST[:2]]
     if getattr(result, "sensor_log", None) is not None:
         jobs.append(("sensors",))
+    jobs += [("plot", name) for name in _PLOTS_COSTLIEST_FIRST[2:]]
+    jobs.append(("view3d",))
     _JOB = (result, scene, params, out)
     try:
         done = _draw_all(jobs, int(params.picture_processes))
