@@ -9,6 +9,9 @@ Printed, each as a ratio of two things measured in this run, back to back:
   process with the default sensor pipeline: guidance seconds per guidance cycle with the
   packet caster (its GIL-free thread) and with ``sensor.ray_caster = "embreex"`` (a pool
   thread casting in Python), and the loop's real-time factor of each. Same flight bit for bit.
+- The pictures and report.html of the fig6 flight (``viz.report.write_outputs``, on its
+  ``picture_processes`` forked workers), flown and drawn in a fresh process: wall and CPU
+  seconds (the process and its workers; on a shared machine the CPU is the steadier number).
 
 ``--before REV``: the same `noe fly` and hills measurements on the source of git revision REV
 (``git archive REV src``, in a temporary folder), alternated with this tree's, so that both
@@ -50,6 +53,27 @@ for caster in sys.argv[1:]:
                    "flight_time_s": s["flight_time_s"]}
 print(json.dumps(out))
 """
+
+
+PICTURES = """
+import json, os, sys, tempfile, time
+from noeflight.scenario.load import load_scenario
+from noeflight.sim.loop import fly
+from noeflight.viz.report import write_outputs
+r = fly(load_scenario("fig6"))
+with tempfile.TemporaryDirectory() as out:
+    t0, c0 = time.perf_counter(), os.times()
+    write_outputs(r, out)
+    t1, c1 = time.perf_counter(), os.times()
+    size = os.path.getsize(os.path.join(out, "report.html"))
+print(json.dumps({"wall_s": t1 - t0, "cpu_s": sum(c1[:4]) - sum(c0[:4]), "report_bytes": size}))
+"""
+
+
+def pictures(src: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    r = subprocess.run([sys.executable, "-c", PICTURES], env=env, check=True, capture_output=True)
+    return json.loads(r.stdout.decode().strip().splitlines()[-1])
 
 
 def fly_outside(src: Path, out: Path) -> tuple[float, float, float]:
@@ -111,6 +135,17 @@ def main(argv: list[str]) -> None:
                     f"per cycle, loop {rtf:.1f}x real time ({o['outcome']}, "
                     f"{o['flight_time_s']:.1f} s)"
                 )
+        drawn: dict[str, list[dict]] = {label: [] for label in trees}
+        for _ in range(repeat):
+            for label, src in trees.items():
+                drawn[label].append(pictures(src))
+        for label, runs in drawn.items():
+            wall = min(r["wall_s"] for r in runs)
+            cpu = min(r["cpu_s"] for r in runs)
+            print(
+                f"fig6 pictures and report (write_outputs), {label}: {wall:.2f} s wall, "
+                f"{cpu:.2f} s CPU, report.html {runs[0]['report_bytes'] / 1e6:.1f} MB"
+            )
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 
