@@ -17,8 +17,9 @@ import json
 import multiprocessing as mp
 from pathlib import Path
 
-# matplotlib and plotly are imported where the pictures are drawn (in the workers of
-# write_outputs): the process that flew does not pay their import (0.4-1.3 s) on its own.
+# matplotlib is imported when the pictures are drawn (write_outputs), not with this module:
+# a flight that draws nothing does not pay for it. plotly.py is not imported at all (the page
+# reads plotly.min.js from its package data; view3d writes the figure's JSON itself).
 from .params import DECISION_COLOURS, PLOT_NAMES, VIEW3D_DIV_ID, VizParams
 from .scene import Scene, scene_from_result
 
@@ -252,6 +253,11 @@ def _draw_all(jobs: list[tuple], processes: int) -> dict:
     """{job: result} of every job, on ``processes`` forked workers (here when 1, or where
     fork is not available). The pictures do not depend on where they are drawn."""
     if processes > 1 and len(jobs) > 1 and "fork" in mp.get_all_start_methods():
+        # imported once here, before the fork, rather than by each worker: the same wall
+        # time on an idle machine (0.3 s either way), one import's CPU less on a shared one
+        # (fig6 under load: 2.4 -> 2.1 s), and no import at all on a second call
+        import matplotlib.pyplot  # noqa: F401
+
         with mp.get_context("fork").Pool(min(processes, len(jobs))) as pool:
             return dict(pool.imap_unordered(_draw, jobs))
     return dict(_draw(j) for j in jobs)
