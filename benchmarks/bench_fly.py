@@ -5,6 +5,9 @@ Printed, each as a ratio of two things measured in this run, back to back:
 - ``noe fly fig6`` timed from outside (a fresh process: imports, world, flight, pictures,
   report) against the loop alone (the same process's ``summary.json``: wall time less the
   set-up). Goal: within 1.3x.
+- Campaign throughput on fig6: ``noe campaign`` of ``CAMPAIGN_FLIGHTS`` fig6 flights (seeds
+  0..N-1 of the base) on 2 workers, timed from outside (pool start-up included), as flights
+  per hour.
 - The steep wooded hills (``noeflight.scenario.families.hills_scene(1)``), flown in this
   process with the default sensor pipeline: guidance seconds per guidance cycle with the
   packet caster (its GIL-free thread) and with ``sensor.ray_caster = "embreex"`` (a pool
@@ -90,6 +93,27 @@ def fly_outside(src: Path, out: Path) -> tuple[float, float, float]:
     return whole, s["wall_time_s"] - s["timing_s"]["setup"], s["flight_time_s"]
 
 
+CAMPAIGN_FLIGHTS = 6
+
+
+def campaign_outside(src: Path, folder: Path) -> float:
+    """Flights per hour of a fresh `noe campaign` of CAMPAIGN_FLIGHTS fig6 flights on 2
+    workers (``src``'s code), timed from outside."""
+    folder.mkdir(parents=True, exist_ok=True)
+    spec = folder / "spec.toml"
+    spec.write_text(f'base = "fig6"\nflights_per_case = {CAMPAIGN_FLIGHTS}\n')
+    out = folder / "out"
+    subprocess.run(["rm", "-rf", str(out)], check=True)
+    env = dict(os.environ, PYTHONPATH=str(src))
+    t0 = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "noeflight.cli", "campaign", str(spec), "--out", str(out),
+         "--workers", "2"],
+        env=env, check=True, capture_output=True,
+    )  # fmt: skip
+    return CAMPAIGN_FLIGHTS * 3600.0 / (time.perf_counter() - t0)
+
+
 def hills(src: Path, casters: list[str]) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src))
     r = subprocess.run(
@@ -122,6 +146,16 @@ def main(argv: list[str]) -> None:
             print(
                 f"noe fly fig6, {label}: whole process {w:.2f} s, loop alone {loop:.2f} s: "
                 f"{w / loop:.2f}x (goal <= 1.3x); the loop {flight / loop:.1f}x real time"
+            )
+        rates: dict[str, float] = {}
+        for _ in range(repeat):
+            for label, src in trees.items():
+                rate = campaign_outside(src, Path(tmp.name) / "campaign")
+                rates[label] = max(rates.get(label, 0.0), rate)
+        for label, rate in rates.items():
+            print(
+                f"campaign of {CAMPAIGN_FLIGHTS} fig6 flights on 2 workers, {label}: "
+                f"{rate:.0f} flights per hour"
             )
         for label, src in trees.items():
             casters = ["default", "embreex"] if label == "this tree" else ["default"]
