@@ -76,6 +76,32 @@ def test_climb_limited_speed_hand_worked():
     assert climb_limited_speed(s, np.zeros(3), 0.0, V, 3.0, 1.0, 1.0) == V
 
 
+def test_continuous_climb_limit_is_continuous_in_the_shortfall_and_hand_worked():
+    # The point under the disc (s = 0), 1.5 m short with a 1 m tolerance: the step limit
+    # stops the helicopter; the continuous one counts the 0.5 m excess at the response
+    # distance (V x 1 s): v = V / (0.5 / 3 + 1).
+    s = np.array([0.0, 0.5, 40.0])
+    req = np.array([1.5, 1.5, 0.0])
+    assert climb_limited_speed(s, req, 0.0, V, 3.0, 1.0, 1.0) == 0.0
+    got = climb_limited_speed(s, req, 0.0, V, 3.0, 1.0, 1.0, continuous=True)
+    assert got == pytest.approx(V / (0.5 / 3.0 + 1.0))
+    # Continuous: from just within the tolerance to just beyond it the limit stays near V
+    # (the step limit jumps from V to 0 there); and it falls monotonically as the excess grows.
+    shortfalls = np.linspace(0.9, 4.0, 32)
+    lims = [
+        climb_limited_speed(s, np.array([h, h, 0.0]), 0.0, V, 3.0, 1.0, 1.0, continuous=True)
+        for h in shortfalls
+    ]
+    assert np.all(np.diff(lims) <= 0.0)
+    assert max(abs(np.diff(lims))) < 0.05 * V
+    # far ahead the two differ by the tolerance only: 15 m to climb 40 m ahead
+    far = np.array([0.0, 0.0, 15.0])
+    assert climb_limited_speed(s, far, 0.0, V, 3.0, 1.0, 1.0) == pytest.approx(40.0 / 6.0)
+    assert climb_limited_speed(s, far, 0.0, V, 3.0, 1.0, 1.0, continuous=True) == pytest.approx(
+        40.0 / (14.0 / 3.0 + 1.0)
+    )
+
+
 # ---------------------------------------------------------------- the "paper" law
 def test_open_field_is_direct_at_nominal_speed_and_clearance():
     g = Guidance(P, BODY, ROUTE, V, CLEAR)

@@ -147,6 +147,7 @@ class _GuidanceBase:
             P.max_climb_rate_mps,
             P.climb_response_s,
             P.climb_tolerance_m,
+            P.climb_limit_continuous,
         )
         if P.climb_speed_recovery_mps2 > 0.0 and self._v_climb_prev is not None:
             v_climb = min(v_climb, self._v_climb_prev + P.climb_speed_recovery_mps2 * self.dt_s)

@@ -226,6 +226,11 @@ class GuidanceParams:
     # default): no limit; 1 m/s^2 cut the dense forests' near misses but slowed the steep
     # hills into timeouts.
     climb_speed_recovery_mps2: float = 0.0
+    # The climb-limited speed continuous in the shortfall (safe_speed.climb_limited_speed):
+    # a point counts with its excess over climb_tolerance_m, and one nearer than the response
+    # distance as lying at it, so the limit falls smoothly from the nominal speed instead of
+    # jumping to 0 at the tolerance (the toggle above). False: the limit as above.
+    climb_limit_continuous: bool = False
     # Descent-limited speed (safe_speed.descent_limited_speed): ground more than this
     # below the body's required altitude slows the helicopter so that it can follow it down
     # at max_descent_rate_mps; never below descent_min_speed_mps (being high is not unsafe).

@@ -53,16 +53,32 @@ def climb_limited_speed(
     climb_rate_mps: float,
     response_s: float,
     tolerance_m: float,
+    continuous: bool = False,
 ) -> float:
     """Largest v <= nominal such that, for every point ahead at distance s needing a climb
     dh = h_required - h_now > tolerance, the time to reach it covers the climb:
         s / v >= dh / climb_rate + response   <=>   v <= s / (dh / climb_rate + response).
-    ``h_now_m`` and ``h_required_m`` refer to the same point of the body (its lowest)."""
+    ``h_now_m`` and ``h_required_m`` refer to the same point of the body (its lowest).
+
+    ``continuous`` (``GuidanceParams.climb_limit_continuous``): the limit is continuous in
+    the shortfall. A point counts with its excess over the tolerance, e = dh - tolerance
+    (the tolerance is left to the altitude loop, as above), and a point nearer than the
+    response distance (nominal x response) counts as lying at it:
+        v <= max(s, nominal response) / (e / climb_rate + response).
+    Slowing down cannot reach the point under the disc (s = 0) any later; what it buys is the
+    response time, and the limit then falls smoothly from the nominal speed as the excess
+    grows (to half of it at e = climb_rate x response) instead of jumping from nominal to 0
+    at the tolerance."""
     need = np.asarray(h_required_m, dtype=float) - h_now_m
     mask = need > tolerance_m
     if not mask.any():
         return float(nominal_mps)
-    v = np.asarray(s_m, dtype=float)[mask] / (need[mask] / climb_rate_mps + response_s)
+    s = np.asarray(s_m, dtype=float)[mask]
+    if continuous:
+        s = np.maximum(s, nominal_mps * response_s)
+        v = s / ((need[mask] - tolerance_m) / climb_rate_mps + response_s)
+    else:
+        v = s / (need[mask] / climb_rate_mps + response_s)
     return float(min(nominal_mps, max(0.0, float(v.min()))))
 
 
