@@ -107,3 +107,45 @@ def test_never_below_terrain_plus_clearance_on_random_terrain():
         c = profile_envelope(s, req, TAN_G)
         assert np.all(c >= req - 1e-12)
         assert np.all(np.diff(c) <= TAN_G * 1.0 + 1e-12)  # never climbs steeper than the limit
+
+
+def test_the_climb_lead_reaches_each_height_a_response_distance_earlier():
+    """``lead_s``: the profile is Fig. 4b's shifted by speed x lead_s towards the helicopter:
+    a point that follows it with its climb starting lead_s late still clears the step."""
+    db = step_db()
+    lead = P.climb_response_s
+    x = 53.3 - 15.0  # the body meets the step 15 m ahead
+    plain = command_at(db, x)
+    s, h = terrain_along_path(db, (x, 0.0), 0.0, V * P.profile_lookahead_s, R)
+    led = altitude_command(
+        s, h, V, CLEAR, SKID, P.max_climb_rate_mps, P.max_descent_rate_mps,
+        P.profile_lookahead_s, P.gamma_window_s, None, 0.0, lead_s=lead,
+    )  # fmt: skip
+    # 15 m less the 7.7 m of the response distance (within a sample of 0.5 m each way)
+    d = 15.0 - V * lead
+    assert (
+        CLEAR + STEP_H - (d + 1.0) * TAN_G <= led.h_low_cmd_m <= CLEAR + STEP_H - (d - 1.0) * TAN_G
+    )
+    assert led.h_low_cmd_m > plain.h_low_cmd_m + V * lead * TAN_G - 1.0 * TAN_G
+    # lead 0 is the paper's envelope, bit for bit
+    zero = altitude_command(
+        s, h, V, CLEAR, SKID, P.max_climb_rate_mps, P.max_descent_rate_mps,
+        P.profile_lookahead_s, P.gamma_window_s, None, 0.0, lead_s=0.0,
+    )  # fmt: skip
+    assert zero == plain
+    # flown with the climb starting lead_s after it is commanded, the body clears the step
+    dt = 1.0 / P.rate_hz
+    h_body, h_prev, cmds = CLEAR, None, []
+    for k in range(int(75.0 / (V * dt))):
+        xk = k * V * dt
+        s, hh = terrain_along_path(db, (xk, 0.0), 0.0, V * P.profile_lookahead_s, R)
+        cmd = altitude_command(
+            s, hh, V, CLEAR, SKID, P.max_climb_rate_mps, P.max_descent_rate_mps,
+            P.profile_lookahead_s, P.gamma_window_s, h_prev, dt, lead_s=lead,
+        )  # fmt: skip
+        h_prev = cmd.h_low_cmd_m
+        cmds.append(cmd.h_low_cmd_m)
+        late = cmds[max(0, len(cmds) - 1 - int(round(lead / dt)))]  # the command lead_s ago
+        h_body = min(max(h_body, late), h_body + P.max_climb_rate_mps * dt)
+        need = CLEAR + (STEP_H if xk >= STEP_N - R else 0.0)
+        assert h_body >= need - 1e-9, f"at x = {xk:.2f}: {h_body:.3f} < {need:.3f}"

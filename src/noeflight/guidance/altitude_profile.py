@@ -123,6 +123,15 @@ def profile_envelope(s_m: np.ndarray, h_required_m: np.ndarray, tan_gamma_max: f
     return np.maximum.accumulate(g[::-1])[::-1] + s * tan_gamma_max
 
 
+def _ahead_max(h: np.ndarray, m: int) -> np.ndarray:
+    """h_max[k] = max(h[k : k + m + 1]): the highest requirement within m samples ahead.
+    With it Fig. 4b's envelope is the profile led by m samples (``altitude_command``)."""
+    out = np.array(h, dtype=float, copy=True)
+    for k in range(1, min(m, len(h) - 1) + 1):
+        np.maximum(out[:-k], h[k:], out=out[:-k])
+    return out
+
+
 def altitude_command(
     s_m: np.ndarray,
     h_terrain_m: np.ndarray,
@@ -136,6 +145,7 @@ def altitude_command(
     h_low_prev_cmd_m: float | None = None,
     dt_s: float = 0.0,
     near_clear_m: float = 0.0,
+    lead_s: float = 0.0,
 ) -> AltitudeCommand:
     """The commanded altitude and flight-path angle at the helicopter (s = 0), Fig. 4.
 
@@ -147,6 +157,13 @@ def altitude_command(
     not climb for what stands ahead, while the safety layer lets the body move only towards
     what it is already above: in front of a wood it would wait for ever. Clearing the next
     body radius plus stopping margin first, it climbs in place, then moves on.
+
+    ``lead_s`` (``GuidanceParams.profile_climb_lead``: the climb response time, else 0): the
+    climb begins ``lead_s`` later than it is commanded, so Fig. 4b's profile reaches each
+    height that much flight (speed x lead_s) earlier: c(s) = max over s' >= s of
+    (h_req(s') - max(0, s' - s - speed lead_s) tan(gamma_max)). Without it the profile is
+    the lowest curve that climbs at exactly the maximum rate from the last moment, and it may
+    command a descent towards a rise that the body then meets short of its height.
     """
     s = np.asarray(s_m, dtype=float)
     h_req = np.asarray(h_terrain_m, dtype=float) + clearance_m
@@ -157,7 +174,8 @@ def altitude_command(
     s, h_req = s[use], h_req[use]
     if v > 0.0:
         tan_g = max_climb_rate_mps / v
-        c = profile_envelope(s, h_req, tan_g)
+        lead = int(math.ceil(v * lead_s / (s[1] - s[0]))) if lead_s > 0.0 and len(s) > 1 else 0
+        c = profile_envelope(s, _ahead_max(h_req, lead), tan_g)
     else:
         c = h_req[:1]
         s = s[:1]

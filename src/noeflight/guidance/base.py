@@ -180,6 +180,7 @@ class _GuidanceBase:
             P.gamma_window_s,
             self._h_low_prev,
             self.dt_s,
+            lead_s=P.climb_response_s if P.profile_climb_lead else 0.0,
             near_clear_m=(
                 # beyond where the safety layer's room stops the body (reach + its margin +
                 # the stop margin) by a cell and a half, so what stops it is cleared

@@ -231,6 +231,10 @@ class GuidanceParams:
     # distance as lying at it, so the limit falls smoothly from the nominal speed instead of
     # jumping to 0 at the tolerance (the toggle above). False: the limit as above.
     climb_limit_continuous: bool = False
+    # Fig. 4b's profile led by the climb response (altitude_profile.altitude_command, lead_s):
+    # the climb is commanded climb_response_s of flight earlier, as the climb-limited speed
+    # already assumes it starts that much later. False: the paper's envelope as drawn.
+    profile_climb_lead: bool = False
     # Descent-limited speed (safe_speed.descent_limited_speed): ground more than this
     # below the body's required altitude slows the helicopter so that it can follow it down
     # at max_descent_rate_mps; never below descent_min_speed_mps (being high is not unsafe).
