@@ -199,7 +199,9 @@ def test_climb_limited_speed_recovers_at_its_rate():
     # the key at 0, at once. A cut is always at once.
     block = db_of((-10, 10, -10, 10, 3.0))
     for rate, first_back in ((1.0, 0.1), (0.0, V)):
-        params = replace(P, law="contour-only", climb_speed_recovery_mps2=rate)
+        params = replace(
+            P, law="contour-only", climb_speed_recovery_mps2=rate, climb_limit_continuous=False
+        )
         g = make_guidance(params, BODY, ROUTE, V, CLEAR, autopilot=AutopilotParams())
         assert g.update(*state(), 0.0, block).command.speed_mps == 0.0
         back = g.update(*state(n=1.0), 0.0, db_of()).command.speed_mps

@@ -249,7 +249,15 @@ def test_a_goal_behind_a_wall_nobody_looked_behind_is_reached():
     sc = scene.scenario
     on = fly(sc, sensor_threads=1).summary
     data = scenario_to_dict(sc)
-    data.setdefault("guidance", {})["goal_unknown_direct"] = False
+    # the circling as found: the goal key off, and the room rule, the continuous climb limit
+    # and the climb lead at their neutral values (with them this flight happens to reach the
+    # goal by another way, not by the mechanism under test)
+    data.setdefault("guidance", {}).update(
+        goal_unknown_direct=False,
+        turning_point_room_widths=0.0,
+        climb_limit_continuous=False,
+        profile_climb_lead=False,
+    )
     off = fly(scenario_from_dict(data, "<off>"), sensor_threads=1).summary
     assert on["outcome"] == "reached" and not on["collided"]
     assert off["outcome"] == "timeout" and not off["collided"]

@@ -112,11 +112,11 @@ class GuidanceParams:
     # the generic helicopter), so that there is room behind the edge for the helicopter to turn
     # into; a shallower rise (a pocket between crowns that nearly touch, seen past the nearer
     # one) is part of the face the path passes. The effective jump is the larger of the two,
-    # for a rise onto an obstacle (path_selection.turning_jumps). 0 (the default):
-    # turning_point_jump_m alone. 1 takes the fig8 family round the whole group in 97 % (57 %
-    # without), but moved a flat-forest flight into a collision through the climb-limited
-    # speed's toggle (climb_speed_recovery_mps2), so it waits for that fix (docs/guidance.md).
-    turning_point_room_widths: float = 0.0
+    # for a rise onto an obstacle (path_selection.turning_jumps). 1 (the default) takes the
+    # fig8 family round the whole group in 97 % (57 % with 0: turning_point_jump_m alone); it
+    # waited for the continuous climb limit below, without which it moved a flat-forest
+    # flight into a collision (docs/guidance.md, docs/battery.md).
+    turning_point_room_widths: float = 1.0
     hover_turn_tolerance_deg: float = 5.0  # "pointing directly at the reference point"
     # Hover-turns allowed per blockage (until the direct path is clear again); the next dead end
     # switches to contour flight: "prefer contour flight in difficult spots over tenacious
@@ -229,12 +229,16 @@ class GuidanceParams:
     # The climb-limited speed continuous in the shortfall (safe_speed.climb_limited_speed):
     # a point counts with its excess over climb_tolerance_m, and one nearer than the response
     # distance as lying at it, so the limit falls smoothly from the nominal speed instead of
-    # jumping to 0 at the tolerance (the toggle above). False: the limit as above.
-    climb_limit_continuous: bool = False
+    # jumping to 0 at the tolerance (the toggle above). True (the default): over the flat
+    # forests it took the near-miss flights from 40 to 9 of 400 (docs/battery.md). False: the
+    # step limit as above.
+    climb_limit_continuous: bool = True
     # Fig. 4b's profile led by the climb response (altitude_profile.altitude_command, lead_s):
     # the climb is commanded climb_response_s of flight earlier, as the climb-limited speed
-    # already assumes it starts that much later. False: the paper's envelope as drawn.
-    profile_climb_lead: bool = False
+    # already assumes it starts that much later. True (the default): without it the
+    # continuous limit's faster flights met a forest hill's rise short of their height once
+    # (docs/battery.md). False: the paper's envelope as drawn.
+    profile_climb_lead: bool = True
     # Descent-limited speed (safe_speed.descent_limited_speed): ground more than this
     # below the body's required altitude slows the helicopter so that it can follow it down
     # at max_descent_rate_mps; never below descent_min_speed_mps (being high is not unsafe).
