@@ -17,33 +17,20 @@ import numpy as np
 import pytest
 
 from noeflight._jit import njit
-from noeflight.frames import euler_to_quat, quat_to_dcm
-from noeflight.vehicle.geometry import BodyShape, body_shape
+from noeflight.vehicle.geometry import body_shape
 from noeflight.vehicle.params import VEHICLE_MODELS
 from noeflight.world import clearance as C
 from noeflight.world import prims as P
 from noeflight.world.obstacles import Tree
 from noeflight.world.terrain import FlatTerrain, HillsTerrain, terrain_eval
 from noeflight.world.world import World
+from test_world import _R
+from test_world import BODY as WORLD_TESTS_BODY  # tests/test_world.py's body and extent
+from test_world import EXT as WORLD_TESTS_EXT
 
 EQUAL_TOL_M = 1e-4
 BRUTE_SPACING_M = 0.05  # lattice of the brute force's body samples
 BODY = body_shape(VEHICLE_MODELS["generic"]())
-# tests/test_world.py's body (rotor disc and fuselage only) and extent
-WORLD_TESTS_BODY = BodyShape(
-    rotor_center_B=(0.0, 0.0, -1.5),
-    rotor_radius_m=5.0,
-    rotor_half_thickness_m=0.1,
-    fuselage_a_B=(3.0, 0.0, 0.2),
-    fuselage_b_B=(-7.0, 0.0, -0.5),
-    fuselage_radius_m=0.8,
-    skid_below_cg_m=1.2,
-)
-WORLD_TESTS_EXT = (-60.0, 60.0, -60.0, 60.0)
-
-
-def _R(phi, theta, psi):
-    return quat_to_dcm(euler_to_quat(phi, theta, psi))
 
 
 @njit(cache=False)

@@ -240,6 +240,25 @@ def _terrain_gap(kind, fp, waves, grid, x):
 
 
 @njit(cache=True)
+def _disc_basis(core, e):
+    """An orthonormal pair in a disc core's plane into e: (e1, e2) = e[0:3], e[3:6]."""
+    mx, my, mz = core[4], core[5], core[6]
+    if abs(mz) < 0.9:
+        hx, hy, hz = 0.0, 0.0, 1.0
+    else:
+        hx, hy, hz = 1.0, 0.0, 0.0
+    e1x = my * hz - mz * hy
+    e1y = mz * hx - mx * hz
+    e1z = mx * hy - my * hx
+    m1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+    e1x, e1y, e1z = e1x / m1, e1y / m1, e1z / m1
+    e[0], e[1], e[2] = e1x, e1y, e1z
+    e[3] = my * e1z - mz * e1y
+    e[4] = mz * e1x - mx * e1z
+    e[5] = mx * e1y - my * e1x
+
+
+@njit(cache=True)
 def _lowest_point(core, kind, fp, waves, grid, x, e):
     """The lowest of a sampling of the core by vertical gap, or the core's support point
     against the terrain normal there when that is lower; its gap is returned, the point put
@@ -250,22 +269,8 @@ def _lowest_point(core, kind, fp, waves, grid, x, e):
     best_gap = 1e300
     # samples: disc centre, mid ring, rim; or points along the segment
     if core[0] == CORE_DISC:
-        mx, my, mz = core[4], core[5], core[6]
-        # an orthonormal in-plane pair
-        if abs(mz) < 0.9:
-            hx, hy, hz = 0.0, 0.0, 1.0
-        else:
-            hx, hy, hz = 1.0, 0.0, 0.0
-        e1x = my * hz - mz * hy
-        e1y = mz * hx - mx * hz
-        e1z = mx * hy - my * hx
-        m1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
-        e1x, e1y, e1z = e1x / m1, e1y / m1, e1z / m1
-        e2x = my * e1z - mz * e1y
-        e2y = mz * e1x - mx * e1z
-        e2z = mx * e1y - my * e1x
-        e[0], e[1], e[2] = e1x, e1y, e1z
-        e[3], e[4], e[5] = e2x, e2y, e2z
+        _disc_basis(core, e)
+        e1x, e1y, e1z, e2x, e2y, e2z = e[0], e[1], e[2], e[3], e[4], e[5]
         ns = 1 + N_MID_SAMPLES + N_RIM_SAMPLES
         for k in range(ns):
             if k == 0:
@@ -400,22 +405,8 @@ def _lowest_point_hills(core, fp, waves, x, e):
     to rounding (~1e-13 m)."""
     nw = waves.shape[0]
     if core[0] == CORE_DISC:
-        mx, my, mz = core[4], core[5], core[6]
-        # the reference's in-plane pair
-        if abs(mz) < 0.9:
-            hx, hy, hz = 0.0, 0.0, 1.0
-        else:
-            hx, hy, hz = 1.0, 0.0, 0.0
-        e1x = my * hz - mz * hy
-        e1y = mz * hx - mx * hz
-        e1z = mx * hy - my * hx
-        m1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
-        e1x, e1y, e1z = e1x / m1, e1y / m1, e1z / m1
-        e2x = my * e1z - mz * e1y
-        e2y = mz * e1x - mx * e1z
-        e2z = mx * e1y - my * e1x
-        e[0], e[1], e[2] = e1x, e1y, e1z
-        e[3], e[4], e[5] = e2x, e2y, e2z
+        _disc_basis(core, e)  # the reference's in-plane pair
+        e1x, e1y, e1z, e2x, e2y, e2z = e[0], e[1], e[2], e[3], e[4], e[5]
         rad = core[7]
         # heights: [centre, mid ring (N_MID), rim (N_RIM)], the reference's order
         hs = np.full(1 + N_MID_SAMPLES + N_RIM_SAMPLES, fp[0])
