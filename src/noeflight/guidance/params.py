@@ -230,8 +230,8 @@ class GuidanceParams:
     # a point counts with its excess over climb_tolerance_m, and one nearer than the response
     # distance as lying at it, so the limit falls smoothly from the nominal speed instead of
     # jumping to 0 at the tolerance (the toggle above). True (the default): over the flat
-    # forests it took the near-miss flights from 40 to 9 of 400 (docs/battery.md). False: the
-    # step limit as above.
+    # forests (with the room rule and the climb lead) it took the near-miss flights from 40 to
+    # 10 of 400 (docs/battery.md). False: the step limit as above.
     climb_limit_continuous: bool = True
     # Fig. 4b's profile led by the climb response (altitude_profile.altitude_command, lead_s):
     # the climb is commanded climb_response_s of flight earlier, as the climb-limited speed
