@@ -297,7 +297,8 @@ def _unknown_kernel(seen, ceiling, n0, e0, cell, pn, pe, bearings, blind, max_ra
     half_diag = cell * math.sqrt(0.5)
     ds = 0.5 * cell
     # Dividing by a power of two and multiplying by its reciprocal round the same (both
-    # exact scalings): the 2 m cell takes the multiplication, ~25 % of this kernel's time.
+    # exact scalings): the 2 m cell takes the multiplication, 12-14 % off this kernel's time
+    # (fig6's databases, one core).
     pow2 = math.frexp(cell)[0] == 0.5
     inv = 1.0 / cell
     for k in range(bearings.shape[0]):
