@@ -257,7 +257,8 @@ def duration_problems(scenario: Scenario, src: str) -> list[str]:
 def start_altitude_m(scenario: Scenario, world: World, body) -> float:
     """The centre of gravity's altitude at the start: the skids ``flight.clearance_ft`` above
     the highest true ground within the body's reach of the start point (on a slope the
-    clearance is kept under the whole body: the tail rotor is ~9 m from the CG). The one
+    clearance is kept under the whole body: the tail rotor is ~9 m from the CG) and, at
+    speed, ahead within the stopping distance (below). The one
     start height, for the start check and for the flight (``sim.loop.prepare``)."""
     n0, e0 = (float(v) for v in scenario.flight.start)
     pts, radii = body.sample_points_B()
@@ -268,6 +269,27 @@ def start_altitude_m(scenario: Scenario, world: World, body) -> float:
     rings = reach * np.array([0.25, 0.5, 0.75, 1.0])
     n = np.concatenate([[n0], (n0 + np.outer(rings, np.cos(az))).ravel()])
     e = np.concatenate([[e0], (e0 + np.outer(rings, np.sin(az))).ravel()])
+    # A start at speed: the ground ahead along the initial heading, within the distance the
+    # safe speed's stopping model needs to stop from the start speed (Sec. II.B: v t_r +
+    # v^2 / (2 a_dec) + margin, guidance.stop_*) and the body's reach either side, is kept
+    # under the skids too. The helicopter then starts where it could stop before any rise
+    # without climbing, as if it had flown the altitude profile there: the safe start of the
+    # safety layer holds from t = 0 on the prior alone. Without it a start at 30 kt facing a
+    # hillside (forest hills seeds 104 and 113: 25 m of rise in 55 m) meets the slope in
+    # ~1 s, before any guidance could stop or climb. At rest, or over level ground, the
+    # start height is unchanged.
+    v0 = scenario.flight.start_speed_mps
+    if v0 > 0.0:
+        gp = scenario.guidance_params()
+        # guidance/safe_speed.stopping_distance, written out: the world is below the guidance
+        ahead = v0 * gp.stop_reaction_s + v0 * v0 / (2.0 * gp.stop_decel_mps2) + gp.stop_margin_m
+        s = np.arange(0.0, ahead + 1.0, 2.0)
+        lat = reach * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+        psi = scenario.initial_heading_rad()
+        c, sn = math.cos(psi), math.sin(psi)
+        ss, ll = np.meshgrid(s, lat, indexing="ij")
+        n = np.concatenate([n, (n0 + ss * c - ll * sn).ravel()])
+        e = np.concatenate([e, (e0 + ss * sn + ll * c).ravel()])
     ground = float(np.max(world.ground_height(n, e)))
     return ground + scenario.flight.clearance_m + body.skid_below_cg_m
 
