@@ -29,7 +29,7 @@ import pyarrow.parquet as pq
 
 from noeflight.campaign.report import fmt_rate, gate_table
 from noeflight.campaign.rows import RESULTS_FILE, STATUS_OK
-from noeflight.campaign.stats import Rate, case_stats
+from noeflight.campaign.stats import Rate, case_stats, group_stats
 from noeflight.scenario.families import ROTOR_RADIUS_M
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -226,6 +226,102 @@ def grid_section(name: str, rows: list[dict], out_dir: Path) -> list[str]:
     return lines
 
 
+LITERAL_SUFFIX = "-literal"  # a battery folder of Fig. 3 read literally (its spec's name)
+
+
+def _law(folder: Path, row: dict) -> str:
+    """The law a row flew: its swept ``guidance.law`` (default the paper's as built), or the
+    paper read literally for a ``*-literal`` folder."""
+    if folder.name.endswith(LITERAL_SUFFIX):
+        return "paper, Fig. 3 read literally"
+    return str(row.get(LAW_KEY) or "paper")
+
+
+def _rows(folder: Path) -> list[dict]:
+    return pq.read_table(folder / RESULTS_FILE).to_pylist()
+
+
+def glance_section(folders: list[Path]) -> list[str]:
+    """Every flight of the folders, per law: the battery's safety in one table."""
+    by_law: dict[str, list[dict]] = {}
+    for f in folders:
+        for r in _rows(f):
+            by_law.setdefault(_law(f, r), []).append(r)
+    lines = [
+        "## The battery at a glance",
+        "",
+        "Every flight of the folders below, per law (the paper's law as built, read literally, "
+        "and the baselines): rates over the flights that finished, with 95 % Wilson intervals.",
+        "",
+        "| law | flights | reached | collided (upper 95 %) | near miss | least clearance m |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for law in sorted(by_law, key=lambda k: (k != "paper", k)):
+        g = group_stats(law, (), by_law[law])
+        lines.append(
+            f"| {law} | {g.flights} | {fmt_rate(g.reached)} | {fmt_rate(g.collided)} "
+            f"({_upper(g.collided)}) | {fmt_rate(g.near_miss)} | {_m(g.min_clearance_min_m)} |"
+        )
+    return [*lines, ""]
+
+
+def literal_section(folders: list[Path]) -> list[str]:
+    """Each family flown both ways: the paper's law as built against Fig. 3 read literally
+    (docs/guidance.md, "Readings of Fig. 3"), over the same scenes (same seeds)."""
+    by_name = {f.name: f for f in folders}
+    pairs = [
+        (by_name[n[: -len(LITERAL_SUFFIX)]], f)
+        for n, f in by_name.items()
+        if n.endswith(LITERAL_SUFFIX) and n[: -len(LITERAL_SUFFIX)] in by_name
+    ]
+    if not pairs:
+        return []
+    lines = [
+        "## Fig. 3 as built against Fig. 3 read literally",
+        "",
+        "The same scenes (seeds) flown by the paper's law as built and as read literally; rates "
+        "with 95 % Wilson intervals; the least clearance as median and 5th percentile over "
+        "flights, the height above ground and the flight time as means over flights.",
+        "",
+        "| family | reading | flights | reached | collided | near miss | contour | hover-turn | "
+        "min clearance m, median / 5 % | mean AGL m | flight time s |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    gate_lines: list[str] = []
+    for built, lit in pairs:
+        for reading, folder, keep in (
+            ("as built", built, lambda r: str(r.get(LAW_KEY) or "paper") == "paper"),
+            ("literal", lit, lambda r: True),
+        ):
+            rows = [r for r in _rows(folder) if keep(r)]
+            ok = [r for r in rows if r.get("status") == STATUS_OK]
+            g = group_stats(reading, (), rows)
+            clr = np.array([r["min_clearance_m"] for r in ok], dtype=float)
+            clr = clr[np.isfinite(clr)]
+            med = float(np.median(clr)) if clr.size else math.nan
+            p5 = float(np.percentile(clr, 5)) if clr.size else math.nan
+            ft = float(np.mean([r["flight_time_s"] for r in ok])) if ok else math.nan
+            lines.append(
+                f"| {built.name} | {reading} | {g.flights} | {fmt_rate(g.reached)} | "
+                f"{fmt_rate(g.collided)} | {fmt_rate(g.near_miss)} | {fmt_rate(g.contour)} | "
+                f"{fmt_rate(_hover_turn_rate(ok))} | {_m(med)} / {_m(p5)} | "
+                f"{_m(g.mean_agl_m)} | {_m(ft)} |"
+            )
+            for gr in g.gates:
+                above = "-" if gr.above is None else fmt_rate(gr.above)
+                gate_lines.append(
+                    f"| {built.name} | {reading} | `{gr.gate}` | {fmt_rate(gr.crossed)} | {above} |"
+                )
+    if gate_lines:
+        lines += [
+            "",
+            "| family | reading | gate | crossed | crossed above its height |",
+            "| --- | --- | --- | --- | --- |",
+            *gate_lines,
+        ]
+    return [*lines, ""]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("folders", nargs="+", type=Path, help="campaign output folders")
@@ -247,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
         "the flights that crossed its segment (docs/scenarios.md, `[[gate]]`).",
         "",
     ]
+    lines += glance_section(args.folders)
+    lines += literal_section(args.folders)
     for f in args.folders:
         lines += folder_section(f, args.out.parent / "results")
     args.out.write_text("\n".join(lines))
