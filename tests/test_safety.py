@@ -364,3 +364,33 @@ def test_a_bearing_on_the_nose_cones_edge_is_inside_the_cone():
         r_edge = sl.room(db, (1.0, 1.0), edge, H_LOW, psi_k, 40.0)
         r_in = sl.room(db, (1.0, 1.0), inside, H_LOW, psi_k, 40.0)
         assert r_edge > 0.5 * r_in, k
+
+
+def test_a_cold_start_steers_within_what_has_been_seen_instead_of_braking():
+    """fig6's first 2 s: at 15 kt, a path 10 deg right of the nose closes on the cells beside
+    the body that were never in view (their squares within the rotor's reach); the room along
+    it blinked to 0.5 m each time a cell was passed, and the sticks flipped between braking and
+    accelerating. With steer_within_seen_steps the direction turns towards the nose, where the
+    sensor has looked, at the speed flown; without it the speed is cut."""
+    db = flat_db(known=False)
+    p_W = np.array([1.0, 1.0, -(H_LOW + BODY.skid_below_cg_m)])
+    occupy_body(db, BODY, TAIL, p_W, 0.0)
+    nn, ee = centres(db)
+    db.seen[(nn > 6.0) & (np.abs(ee - 1.0) < 0.6 * (nn - 5.5))] = True  # the cone ahead
+    b = math.radians(10.0)
+    cmd = PathCommand((1.0 + 60 * math.cos(b), 1.0 + 60 * math.sin(b)), V, 0.0, p_W[2])
+    v_W = np.array([V, 0.0, 0.0])
+    off = layer(P)  # the default: off
+    out0, st0 = off.apply(_gout(cmd), p_W, v_W, 0.0, db)
+    core = off.room_core(db, (1.0, 1.0), b, H_LOW, 0.0, 60.0)
+    assert core.block_code == 2 and core.room < 5.0  # a cell beside the body, never seen
+    assert out0.command.speed_mps < 0.5 * V  # braking for it
+    on = layer(replace(P, steer_within_seen_steps=4))
+    out, st = on.apply(_gout(cmd), p_W, v_W, 0.0, db)
+    bearing = math.atan2(out.command.end_ne[1] - 1.0, out.command.end_ne[0] - 1.0)
+    assert 0.0 <= bearing < b  # towards the nose
+    assert out.command.speed_mps == pytest.approx(V)  # at the speed flown
+    # ... and only as far as has been seen: the room along it stops that speed
+    room = on.room(db, (1.0, 1.0), bearing, H_LOW, 0.0, 80.0)
+    stop = V * P.stop_reaction_s + V * V / (2 * P.stop_decel_mps2) + P.stop_margin_m
+    assert room >= st.room_m - 1e-9 and st.room_m >= stop

@@ -168,3 +168,34 @@ def test_the_envelope_fields_pass_through_the_slow_loop_by_name():
     assert 0.0 <= out.k < 1.0 and out.k == env.k and out.v_H_max_mps == env.v_H_max_mps
     np.testing.assert_array_equal(out.a_c_W, env.a_c_W)
     np.testing.assert_allclose(out.v_Hd_W, [-8.0, 0.0], atol=1e-12)
+
+
+def test_the_heading_commands_acceleration_is_limited_through_a_turn_reversal():
+    """_heading_limited (autopilot.yaw_accel_max_deg_s2): a target heading turning at
+    -25 deg/s that reverses to +25 deg/s. The command's rate changes by at most a dt a slow
+    period, never exceeds the heading rate limit, and the command rejoins the target; with
+    the limit at 0 the command is the target."""
+    p = AutopilotParams(yaw_accel_max_deg_s2=150.0)
+    a = math.radians(p.yaw_accel_max_deg_s2)
+    ap = Autopilot(p, generic_helicopter(), base_rate_hz=SimParams().base_rate_hz)
+    dt = ap.dt_slow_s
+    r_t = math.radians(25.0)
+    target = [0.0]
+    for k in range(1, 121):  # 6 s: 2 s left, then right
+        target.append(target[-1] + (-r_t if k <= 40 else r_t) * dt)
+    ap._has_cmd = False
+    out = []
+    for tgt in target:
+        out.append(ap._heading_limited(tgt))
+        ap._has_cmd = True
+    rate = np.diff(np.unwrap(out)) / dt
+    assert np.max(np.abs(np.diff(rate))) <= a * dt + 1e-9
+    assert np.max(np.abs(rate)) <= math.radians(p.max_heading_rate_deg_s) + 1e-9
+    # the reversal takes 2 r_t / a = 0.83 s of ramp and lags the target by up to ~20 deg
+    # meanwhile; 2 s after it the command is on the target again
+    err = np.abs(np.asarray(out) - np.asarray(target))
+    assert err[-1] < math.radians(0.1) and np.max(err) < math.radians(25.0)
+    # a steady turn is followed without lag once the rate is up
+    assert np.max(err[30:40]) < math.radians(0.1)
+    off = Autopilot(AutopilotParams(), generic_helicopter(), base_rate_hz=SimParams().base_rate_hz)
+    assert off._yaw_acc_max == 0.0  # the default: off

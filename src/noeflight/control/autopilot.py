@@ -91,6 +91,7 @@ class Autopilot:
         self._dt_fast_s = 1.0 / p.fast_rate_hz
         tau_pre = p.attitude_prefilter_tau_s
         self._pre_alpha = 1.0 if tau_pre <= 0.0 else -math.expm1(-self._dt_fast_s / tau_pre)
+        self._yaw_acc_max = math.radians(p.yaw_accel_max_deg_s2)
         self.reset(None)
 
     # ------------------------------------------------------------------ memory
@@ -122,6 +123,8 @@ class Autopilot:
         self.stick = np.array([0.0, 0.0, 0.5, 0.0])
         self.omega_dot_des_B = np.zeros(3)
         self._has_cmd = False
+        # the heading command's acceleration limit (_heading_limited): heading, rate, target
+        self._psi_lim, self._r_lim, self._psi_target = 0.0, 0.0, 0.0
         if x0 is None:
             self.hover_heading_rad = 0.0 if heading_rad is None else float(heading_rad)
             return
@@ -215,7 +218,10 @@ class Autopilot:
         # of the horizontal force; the attitude stays within phi_max.
         phi_c = min(max(fi.phi, -phi_max), phi_max)
         theta_c = min(max(fi.theta, -phi_max), phi_max)
-        att = np.array([phi_c, theta_c, fi.psi])
+        psi_c = float(fi.psi)
+        if self._yaw_acc_max > 0.0:
+            psi_c = self._heading_limited(psi_c)
+        att = np.array([phi_c, theta_c, psi_c])
         if self._has_cmd:
             # Feed-forward of the heading rate only (the steady turn rate, which the fast
             # loop would otherwise lag by 2 zeta / omega_f); roll and pitch commands are
@@ -231,6 +237,34 @@ class Autopilot:
         self.wind_weight = float(fi.s)
         coll = self.inverse.collective_stick(float(fi.coll_pitch))
         self.collective_cmd = min(max(coll, 0.0), 1.0)
+
+    def _heading_limited(self, target: float) -> float:
+        """The heading command with its acceleration limited (``yaw_accel_max_deg_s2``, design
+        choice): it follows the force inverse's heading ``target`` at the target's own rate plus
+        a correction of the last command's error over two slow periods (so a steady turn is
+        followed with no lag), or the rate that would just stop on
+        it at the limit (``sqrt(2 a |e|)``, the time-optimal approach), whichever is less; the
+        rate changes by at most ``a dt`` a slow period and stays within the heading rate
+        limit. A reversal of the wind frame's turn (the path's side chosen again) then ramps
+        the yaw rate instead of stepping it, which slammed the pedal from one travel limit to
+        the other within 0.15 s (fig6 at 7 m/s). Roll and pitch stay the force inverse's, for
+        its heading: in the few tenths of a second the limit binds the flown heading lags it
+        by a few degrees (the specific force turned by as much)."""
+        dt = self.dt_slow_s
+        a = self._yaw_acc_max
+        if not self._has_cmd:
+            self._psi_lim, self._r_lim, self._psi_target = target, 0.0, target
+            return target
+        r_t = _wrap(target - self._psi_target) / dt
+        r_t = min(max(r_t, -self._max_heading_rate), self._max_heading_rate)
+        e = _wrap(self._psi_target - self._psi_lim)  # the last command's error
+        self._psi_target = target
+        close = min(abs(e) / (2.0 * dt), math.sqrt(2.0 * a * abs(e)))
+        want = r_t + math.copysign(close, e)
+        r = self._r_lim + min(max(want - self._r_lim, -a * dt), a * dt)
+        self._r_lim = min(max(r, -self._max_heading_rate), self._max_heading_rate)
+        self._psi_lim = _wrap(self._psi_lim + self._r_lim * dt)
+        return self._psi_lim
 
     def fast_update(self, x: np.ndarray) -> np.ndarray:
         """Fast loop and kinematic inverse: the stick for the current attitude command."""

@@ -57,6 +57,15 @@ class AutopilotParams:
     # stepping, so the reference's acceleration feed-forward has no steps for the lag
     # compensation to amplify into stick pulses at the travel limits. 0 = no prefilter.
     attitude_prefilter_tau_s: float = 0.05
+    # The heading command's acceleration limit (autopilot.py, _heading_limited): the yaw rate
+    # commanded ramps through a reversal of the turn instead of stepping (fig6: the pedal from
+    # one travel limit to the other within 0.15 s as the path's side was chosen again at
+    # 7 m/s). 0 (the default) = no limit. Measured (docs/autopilot.md, "Stick flips"): 60, 90
+    # and 150 deg/s^2 all take the built-ins' pedal flips to 0; at 60 and 90 the heading lags
+    # the track in turns and the U dead end (tests/test_closed_loop.py) gains a hover-turn and
+    # a contour climb, at 150 (70 % of the yaw authority, about 3.7 rad/s^2 per unit pedal)
+    # it does not. Off until flown over the whole battery.
+    yaw_accel_max_deg_s2: float = 0.0
     # Lag compensation of the fast loop (fast_loop.py, step 4): the measured actuator (0.05 s)
     # and flapping (0.09 s) lags are driven n times faster by backstepping through them;
     # 1 = uncompensated. 3 (chosen, measured on attitude steps and the Sec. IV flights): the

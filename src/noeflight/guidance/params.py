@@ -158,6 +158,16 @@ class GuidanceParams:
     # the speed flown (at least this much, so that a hover start may move off at it);
     # otherwise through the cone's edge (safety.py, 2).
     nose_free_speed_mps: float = 3.0
+    # Steer within what has been seen (safety.py, 2b): when cells never looked at (or looked
+    # over too high) cut the room along the commanded direction below the speed flown, and a
+    # direction nearer the nose, at most this many tries of equal steps towards it, has the
+    # room, the helicopter goes that way at its speed instead of braking. At a cold start the
+    # cells beside the body were never in view: a path a few degrees off the nose closes on
+    # them, and the room along it blinked between 0.5 m and 34 m each time the helicopter
+    # passed a cell, braking and accelerating at full stick every 0.3 s (fig6's first 2 s:
+    # the sticks' flips). 0 (the default): off, the command's direction with its speed cut;
+    # 4 measured (docs/guidance.md). Off until flown over the whole battery.
+    steer_within_seen_steps: int = 0
     # The known-free room (safety.py, 1): a cell looked over (or flown over) blocks only where
     # what may stand under the ray is more than this above the body's lowest point (the body's
     # own footprint, marked at the skids' height, would otherwise block it as soon as it

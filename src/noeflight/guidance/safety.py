@@ -568,6 +568,33 @@ class SafetyLayer:
                 )
         elif heading is not None and abs(wrap_pi(heading - psi_rad)) > self.cone_rad:
             nose_turn = True  # a hover-turn of the law's
+        # 2b. Steer within what has been seen: a command inside the nose cone whose room
+        # unknown cells (never looked at, or looked over too high) cut below the speed flown,
+        # while a direction nearer the nose, where the sensor has looked, has the room: that
+        # direction is flown at the speed instead (the nearest to the command of
+        # steer_within_seen_steps equal steps towards the nose). The room along it is the
+        # kernel's, so nothing unseen is entered; only the braking for a direction the sensor
+        # could not have looked along is saved (a cold start's cells beside the body).
+        need = min(float(cmd.speed_mps), max(speed_h, P.nose_free_speed_mps))
+        n_steps = int(P.steer_within_seen_steps)
+        if (
+            n_steps > 0
+            and not nose_turn
+            and dist > 0.5
+            and limit < need
+            and core_d.block_code in (2, 3)
+        ):
+            off = wrap_pi(beta - psi_rad)
+            for k in range(1, n_steps + 1):
+                b_k = wrap_pi(beta - off * k / n_steps)
+                core_k = self.room_core(database, (pn, pe), b_k, h_low, psi_rad, max_len)
+                lim_k = safe_speed(
+                    core_k.room, math.inf, P.stop_decel_mps2, P.stop_reaction_s, P.stop_margin_m
+                )
+                if lim_k >= need:
+                    beta, core_d, room_d, limit = b_k, core_k, core_k.room, lim_k
+                    end_ne = (pn + dist * math.cos(beta), pe + dist * math.sin(beta))
+                    break
         room_v = math.inf
         if speed_h > P.ground_track_min_speed_mps:
             chi = math.atan2(ve, vn)

@@ -690,6 +690,7 @@ GUIDANCE_CHECKS: dict[str, dict[str, Any]] = {
     "turning_point_match_m": {"ge": 0, "le": 350},
     "hover_turn_tolerance_deg": {"gt": 0, "lt": 180},
     "max_hover_turns": {"ge": 0, "le": 100},
+    "steer_within_seen_steps": {"ge": 0, "le": 32},  # room kernel calls a cycle at most
     "profile_lookahead_s": {"gt": 0, "le": 60},
     "max_climb_rate_mps": {"gt": 0, "le": 20},
     "climb_speed_recovery_mps2": {"ge": 0, "le": 100},
@@ -721,6 +722,7 @@ AUTOPILOT_CHECKS: dict[str, dict[str, Any]] = {
     "fast_zeta": {"gt": 0, "le": 10},
     "attitude_ref_omega_rad_s": {"gt": 0, "le": 100},
     "attitude_prefilter_tau_s": {"ge": 0, "le": 1},
+    "yaw_accel_max_deg_s2": {"ge": 0, "le": 10000},
     "brake_reserve_mps2": {"ge": 0, "le": 10},
     "lag_speedup": {"ge": 1, "le": LAG_SPEEDUP_MAX},  # (control/params.py: its stability)
     "hover_turn_rate_deg_s": {"gt": 0, "le": 360},
