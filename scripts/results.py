@@ -253,14 +253,16 @@ def glance_section(folders: list[Path]) -> list[str]:
         "Every flight of the folders below, per law (the paper's law as built, read literally, "
         "and the baselines): rates over the flights that finished, with 95 % Wilson intervals.",
         "",
-        "| law | flights | reached | collided (upper 95 %) | near miss | least clearance m |",
+        "| law | flights | reached | collided: flights, rate (upper 95 %) | near miss: flights, "
+        "rate | least clearance m |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for law in sorted(by_law, key=lambda k: (k != "paper", k)):
         g = group_stats(law, (), by_law[law])
         lines.append(
-            f"| {law} | {g.flights} | {fmt_rate(g.reached)} | {fmt_rate(g.collided)} "
-            f"({_upper(g.collided)}) | {fmt_rate(g.near_miss)} | {_m(g.min_clearance_min_m)} |"
+            f"| {law} | {g.flights} | {fmt_rate(g.reached)} | {g.collided.k}: "
+            f"{fmt_rate(g.collided)} ({_upper(g.collided)}) | {g.near_miss.k}: "
+            f"{fmt_rate(g.near_miss)} | {_m(g.min_clearance_min_m)} |"
         )
     return [*lines, ""]
 
@@ -303,7 +305,8 @@ def literal_section(folders: list[Path]) -> list[str]:
             ft = float(np.mean([r["flight_time_s"] for r in ok])) if ok else math.nan
             lines.append(
                 f"| {built.name} | {reading} | {g.flights} | {fmt_rate(g.reached)} | "
-                f"{fmt_rate(g.collided)} | {fmt_rate(g.near_miss)} | {fmt_rate(g.contour)} | "
+                f"{g.collided.k}: {fmt_rate(g.collided)} | {g.near_miss.k}: "
+                f"{fmt_rate(g.near_miss)} | {fmt_rate(g.contour)} | "
                 f"{fmt_rate(_hover_turn_rate(ok))} | {_m(med)} / {_m(p5)} | "
                 f"{_m(g.mean_agl_m)} | {_m(ft)} |"
             )

@@ -53,7 +53,7 @@ def test_the_glance_and_the_literal_tables_count_every_flight(tmp_path):
         cells = by_law[law].split(" | ")
         assert int(cells[1]) == len(got) == 8
         k = sum(bool(r["collided"]) for r in got)
-        assert cells[3].startswith(res.fmt_rate(Rate(k, len(got))))
+        assert cells[3].startswith(f"{k}: {res.fmt_rate(Rate(k, len(got)))}")
     # the literal section pairs the family with its literal folder, paper rows only
     lit_table = text[text.index("## Fig. 3 as built against") :].split("\n\n")[2].splitlines()
     assert [line.split(" | ")[1] for line in lit_table[2:]] == ["as built", "literal"]
