@@ -443,3 +443,58 @@ def test_real_flights_through_the_pool_match_direct_calls(tmp_path):
     for k, v in direct.items():
         if not is_wall(k):
             assert rows[1][k] == v, k
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def test_a_campaign_stopped_by_sigterm_stops_its_workers(tmp_path):
+    """`kill` (SIGTERM) of `noe campaign` used to end the parent alone: its pool workers went
+    on flying as orphans (one was found alive two hours later)."""
+    p = write_spec(tmp_path)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(KILL_SCRIPT), str(p), str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    rows_dir = out / ROWS_DIR
+    deadline = time.monotonic() + 60.0  # hang guards, not timing assertions
+    try:
+        while time.monotonic() < deadline:
+            if rows_dir.is_dir() and len(list(rows_dir.glob("*.parquet"))) >= 2:
+                break
+            assert proc.poll() is None, "the campaign ended before it could be stopped"
+            time.sleep(0.02)
+        workers = [c for c in _children(proc.pid) if "spawn_main" in
+                   Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]  # fmt: skip
+        assert len(workers) == 2
+        os.kill(proc.pid, signal.SIGTERM)
+        assert proc.wait(timeout=30) != 0
+        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+            time.sleep(0.05)
+        alive = []
+        for w in workers:
+            try:
+                state = Path(f"/proc/{w}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if state != "Z":  # a zombie has stopped (its parent, init, reaps it)
+                alive.append(w)
+        assert alive == []
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()

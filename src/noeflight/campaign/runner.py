@@ -273,14 +273,54 @@ def _run_pool(tasks, flight_fn, workers, on_done):
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         pending = {pool.submit(execute, t, flight_fn) for t in tasks}
+        old_term = _sigterm_raises()
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     on_done(fut.result())
         except BaseException:
+            # Ctrl-C, a `kill` (SIGTERM) or an error: the flights in the air are lost (their
+            # rows were never written) and the workers are stopped with the campaign, not
+            # left flying on as orphans.
             pool.shutdown(wait=False, cancel_futures=True)
+            _stop_workers(pool)
             raise
+        finally:
+            _sigterm_restore(old_term)
+
+
+def _sigterm_raises():
+    """In the main thread, make SIGTERM raise SystemExit (status 143) instead of ending the
+    process at once, so that ``_run_pool`` can stop its workers. Returns the old handler (or
+    None when not in the main thread, where signals cannot be handled)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def _raise(signum, frame):
+        raise SystemExit(128 + signum)
+
+    return signal.signal(signal.SIGTERM, _raise)
+
+
+def _sigterm_restore(old) -> None:
+    import signal
+
+    if old is not None:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _stop_workers(pool) -> None:
+    """Terminate the pool's worker processes (a worker mid-flight would otherwise finish it,
+    and one waiting for work could wait for ever once the campaign is gone)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join(5.0)
 
 
 def _run_dask(tasks, flight_fn, scheduler, on_done):
