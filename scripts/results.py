@@ -64,6 +64,17 @@ def _median(rows: list[dict], key: str, scale=None) -> float:
     return float(np.median(v)) if v.size else math.nan
 
 
+def _clearance_and_time(ok: list[dict]) -> tuple[float, float, float]:
+    """Over the finished flights: the least clearance's median and 5th percentile, and the
+    mean flight time."""
+    clr = np.array([r["min_clearance_m"] for r in ok], dtype=float)
+    clr = clr[np.isfinite(clr)]
+    med = float(np.median(clr)) if clr.size else math.nan
+    p5 = float(np.percentile(clr, 5)) if clr.size else math.nan
+    ft = float(np.mean([r["flight_time_s"] for r in ok])) if ok else math.nan
+    return med, p5, ft
+
+
 def _path_ratio(rows: list[dict]) -> float:
     """Mean over the reached flights of the path flown over the route's length."""
     v = [
@@ -93,11 +104,7 @@ def folder_section(folder: Path, out_dir: Path) -> list[str]:
     stats = case_stats(rows)
     for g in stats:
         ok = [r for r in rows if r["case_label"] == g.label and r.get("status") == STATUS_OK]
-        clr = np.array([r["min_clearance_m"] for r in ok], dtype=float)
-        clr = clr[np.isfinite(clr)]
-        med = float(np.median(clr)) if clr.size else math.nan
-        p5 = float(np.percentile(clr, 5)) if clr.size else math.nan
-        ft = float(np.mean([r["flight_time_s"] for r in ok])) if ok else math.nan
+        med, p5, ft = _clearance_and_time(ok)
         label = g.label.replace("|", "\\|")
         lines.append(
             f"| {label} | {g.flights} | {fmt_rate(g.reached)} | {fmt_rate(g.collided)} "
@@ -298,11 +305,7 @@ def literal_section(folders: list[Path]) -> list[str]:
             rows = [r for r in _rows(folder) if keep(r)]
             ok = [r for r in rows if r.get("status") == STATUS_OK]
             g = group_stats(reading, (), rows)
-            clr = np.array([r["min_clearance_m"] for r in ok], dtype=float)
-            clr = clr[np.isfinite(clr)]
-            med = float(np.median(clr)) if clr.size else math.nan
-            p5 = float(np.percentile(clr, 5)) if clr.size else math.nan
-            ft = float(np.mean([r["flight_time_s"] for r in ok])) if ok else math.nan
+            med, p5, ft = _clearance_and_time(ok)
             lines.append(
                 f"| {built.name} | {reading} | {g.flights} | {fmt_rate(g.reached)} | "
                 f"{g.collided.k}: {fmt_rate(g.collided)} | {g.near_miss.k}: "

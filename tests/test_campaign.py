@@ -268,26 +268,35 @@ run_campaign(sys.argv[1], sys.argv[2], workers=2, progress="lines",
 """
 
 
-def test_a_campaign_killed_mid_way_resumes_with_every_flight_once(tmp_path):
-    p = write_spec(tmp_path)
-    out = tmp_path / "out"
+def _campaign_with_rows(p: Path, out: Path, n_rows: int) -> subprocess.Popen:
+    """KILL_SCRIPT's campaign started in a process group of its own, once it has written
+    n_rows rows (a 60 s hang guard, not a timing assertion)."""
     proc = subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(KILL_SCRIPT), str(p), str(out)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        start_new_session=True,  # its own process group: the kill takes the pool workers too
+        start_new_session=True,  # its own process group: a killpg takes the pool workers too
     )
     rows_dir = out / ROWS_DIR
-    deadline = time.monotonic() + 60.0  # a hang guard, not a timing assertion
-    try:
-        while time.monotonic() < deadline:
-            if rows_dir.is_dir() and len(list(rows_dir.glob("*.parquet"))) >= 3:
-                break
-            assert proc.poll() is None, "the campaign ended before it could be killed"
-            time.sleep(0.02)
-        os.killpg(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait()
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        if rows_dir.is_dir() and len(list(rows_dir.glob("*.parquet"))) >= n_rows:
+            return proc
+        if proc.poll() is not None:
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    raise AssertionError("the campaign ended, or wrote no rows, before it could be stopped")
+
+
+def test_a_campaign_killed_mid_way_resumes_with_every_flight_once(tmp_path):
+    p = write_spec(tmp_path)
+    out = tmp_path / "out"
+    proc = _campaign_with_rows(p, out, 3)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    rows_dir = out / ROWS_DIR
     done_before = {f.stem for f in rows_dir.glob("*.parquet")}
     assert 3 <= len(done_before) < N_FLIGHTS
     partial = pq.read_table(out / "results.parquet").to_pylist()  # readable after the kill
@@ -462,22 +471,9 @@ def _children(pid: int) -> list[int]:
 def test_a_campaign_stopped_by_sigterm_stops_its_workers(tmp_path):
     """`kill` (SIGTERM) of `noe campaign` used to end the parent alone: its pool workers went
     on flying as orphans (one was found alive two hours later)."""
-    p = write_spec(tmp_path)
-    out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", textwrap.dedent(KILL_SCRIPT), str(p), str(out)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    rows_dir = out / ROWS_DIR
-    deadline = time.monotonic() + 60.0  # hang guards, not timing assertions
+    proc = _campaign_with_rows(write_spec(tmp_path), tmp_path / "out", 2)
+    deadline = time.monotonic() + 60.0  # a hang guard, not a timing assertion
     try:
-        while time.monotonic() < deadline:
-            if rows_dir.is_dir() and len(list(rows_dir.glob("*.parquet"))) >= 2:
-                break
-            assert proc.poll() is None, "the campaign ended before it could be stopped"
-            time.sleep(0.02)
         workers = [c for c in _children(proc.pid) if "spawn_main" in
                    Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]  # fmt: skip
         assert len(workers) == 2

@@ -8,7 +8,8 @@ import pytest
 
 from noeflight.control.params import AutopilotParams
 from noeflight.guidance import ContourOnlyGuidance, Guidance, GuidanceParams, make_guidance
-from noeflight.guidance.safe_speed import climb_limited_speed, safe_speed, stopping_distance
+from noeflight.guidance.params import stopping_distance
+from noeflight.guidance.safe_speed import climb_limited_speed, safe_speed
 from noeflight.sensing.database import InertialDatabase
 from noeflight.sensing.params import DatabaseParams
 from noeflight.vehicle.geometry import BodyShape

@@ -242,12 +242,12 @@ class Autopilot:
         """The heading command with its acceleration limited (``yaw_accel_max_deg_s2``, design
         choice): it follows the force inverse's heading ``target`` at the target's own rate plus
         a correction of the last command's error over two slow periods (so a steady turn is
-        followed with no lag), or the rate that would just stop on
-        it at the limit (``sqrt(2 a |e|)``, the time-optimal approach), whichever is less; the
-        rate changes by at most ``a dt`` a slow period and stays within the heading rate
-        limit. A reversal of the wind frame's turn (the path's side chosen again) then ramps
-        the yaw rate instead of stepping it, which slammed the pedal from one travel limit to
-        the other within 0.15 s (fig6 at 7 m/s). Roll and pitch stay the force inverse's, for
+        followed with no lag), or the rate that would just stop on it at the limit
+        (``sqrt(2 a |e|)``, the time-optimal approach), whichever is less; the rate changes by
+        at most ``a dt`` a slow period and stays within the heading rate limit. A reversal of
+        the wind frame's turn (the path's side chosen again) then ramps the yaw rate instead of
+        stepping it, which slammed the pedal from one travel limit to the other within 0.15 s
+        (fig6 at 7 m/s). Roll and pitch stay the force inverse's, for
         its heading: in the few tenths of a second the limit binds the flown heading lags it
         by a few degrees (the specific force turned by as much)."""
         dt = self.dt_slow_s

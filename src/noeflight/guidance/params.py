@@ -23,6 +23,14 @@ def is_law_path(law: str) -> bool:
     return LAW_PATH_RE.match(law) is not None
 
 
+def stopping_distance(v_mps: float, decel_mps2: float, reaction_s: float) -> float:
+    """The safe speed's stopping model (Sec. II.B; guidance/safe_speed.py), the one the
+    ``stop_*`` fields parameterise: d_stop(v) = v t_r + v^2 / (2 a_dec). Here, with its
+    parameters, so that the world's start height (world/build.py, below the guidance) stops
+    by the same model as the safety layer."""
+    return v_mps * reaction_s + v_mps * v_mps / (2.0 * decel_mps2)
+
+
 @dataclass(frozen=True)
 class GuidanceParams:
     law: str = "paper"  # one of KNOWN_LAWS, or "package.module:ClassName" (a user's law)

@@ -7,7 +7,7 @@ the guidance "commands a deceleration to a speed just sufficiently low to guaran
 for subsequent deceleration-to-hover by checking the forward path for remaining clearance."
 
 Stopping model: a reaction time t_r at constant speed, then a constant deceleration a_dec:
-    d_stop(v) = v t_r + v^2 / (2 a_dec).
+    d_stop(v) = v t_r + v^2 / (2 a_dec)   (guidance.params.stopping_distance).
 The safe speed is the largest v with d_stop(v) <= room - margin (the positive root), capped
 at the nominal speed: it slows only as much as the room needs.
 
@@ -21,11 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-
-def stopping_distance(v_mps: float, decel_mps2: float, reaction_s: float) -> float:
-    """d_stop(v) = v t_r + v^2 / (2 a_dec)."""
-    return v_mps * reaction_s + v_mps * v_mps / (2.0 * decel_mps2)
 
 
 def safe_speed(

@@ -68,7 +68,7 @@ import numpy as np
 from noeflight._jit import njit
 from noeflight.control.command import PathCommand
 from noeflight.frames import wrap_pi
-from noeflight.guidance.params import GuidanceParams
+from noeflight.guidance.params import GuidanceParams, stopping_distance
 from noeflight.guidance.safe_speed import safe_speed
 from noeflight.vehicle.geometry import BodyShape
 
@@ -538,9 +538,7 @@ class SafetyLayer:
             beta = psi_rad
         v_stop = max(self.speed_mps, speed_h, cmd.speed_mps)
         max_len = (
-            (v_stop * P.stop_reaction_s + v_stop * v_stop / (2.0 * P.stop_decel_mps2))
-            + P.stop_margin_m
-            + 1.0
+            stopping_distance(v_stop, P.stop_decel_mps2, P.stop_reaction_s) + P.stop_margin_m + 1.0
         )
         # 1. The room along the commanded direction.
         core_d = self.room_core(database, (pn, pe), beta, h_low, psi_rad, max_len)
@@ -553,12 +551,14 @@ class SafetyLayer:
         heading = cmd.heading_rad
         nose_turn = False
         end_ne = cmd.end_ne
+        # the speed a direction's room must allow for it to be flown as it is (2 and 2b)
+        need = min(float(cmd.speed_mps), max(speed_h, P.nose_free_speed_mps))
         off = wrap_pi(beta - psi_rad)
         if abs(off) > self.cone_rad and dist > 0.5:
             nose_turn = True
             if heading is None:
                 heading = beta
-            if limit < min(float(cmd.speed_mps), max(speed_h, P.nose_free_speed_mps)):
+            if limit < need:
                 beta = wrap_pi(psi_rad + math.copysign(self.cone_rad, off))
                 end_ne = (pn + dist * math.cos(beta), pe + dist * math.sin(beta))
                 core_d = self.room_core(database, (pn, pe), beta, h_low, psi_rad, max_len)
@@ -575,7 +575,6 @@ class SafetyLayer:
         # steer_within_seen_steps equal steps towards the nose). The room along it is the
         # kernel's, so nothing unseen is entered; only the braking for a direction the sensor
         # could not have looked along is saved (a cold start's cells beside the body).
-        need = min(float(cmd.speed_mps), max(speed_h, P.nose_free_speed_mps))
         n_steps = int(P.steer_within_seen_steps)
         if (
             n_steps > 0

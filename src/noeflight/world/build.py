@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from noeflight.guidance.params import stopping_distance
 from noeflight.scenario import schema
 from noeflight.scenario.errors import ScenarioError
 from noeflight.scenario.schema import MAX_TIME_S, Scenario
@@ -281,8 +282,7 @@ def start_altitude_m(scenario: Scenario, world: World, body) -> float:
     v0 = scenario.flight.start_speed_mps
     if v0 > 0.0:
         gp = scenario.guidance_params()
-        # guidance/safe_speed.stopping_distance, written out: the world is below the guidance
-        ahead = v0 * gp.stop_reaction_s + v0 * v0 / (2.0 * gp.stop_decel_mps2) + gp.stop_margin_m
+        ahead = stopping_distance(v0, gp.stop_decel_mps2, gp.stop_reaction_s) + gp.stop_margin_m
         s = np.arange(0.0, ahead + 1.0, 2.0)
         lat = reach * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
         psi = scenario.initial_heading_rad()
